@@ -1,0 +1,61 @@
+"""pivotgait: footstep and gait planning for biped humanoids.
+
+The method of "Gait Planning for a Biped Robot by a Nonholonomic System with
+Difference Equation Constraints": a pivoting telescopic segment (Eq. 1-4),
+Newton-Raphson with the Jacobian pseudo-inverse and null-space optimisation of
+energy (LIPM, Eq. 6-26) and desired inputs (Eq. 27), under the HRP-2 limits
+(Sec. III) plus a sole-clearance limit.
+
+Quick start::
+
+    import pivotgait
+    plan = pivotgait.plan((1.0, 1.0, 0.0))
+    print(plan.sow, plan.goal_error, plan.check())
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .errors import Attempt, InfeasibleError, InputError, PivotgaitError, ProfileError
+from .footsteps import Footstep
+from .plan import Plan
+from .planner import plan
+from .problem import Objective, Problem, Solution
+from .robot import HRP2, Robot, get_robot, load_robot
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "HRP2",
+    "Attempt",
+    "Footstep",
+    "InfeasibleError",
+    "InputError",
+    "Objective",
+    "PivotgaitError",
+    "Plan",
+    "Problem",
+    "ProfileError",
+    "Robot",
+    "Solution",
+    "__version__",
+    "get_robot",
+    "load_robot",
+    "plan",
+    "plan_many",
+    "replan",
+]
+
+
+def __getattr__(name: str) -> Any:
+    # heavier parts load on first use, so that `import pivotgait` stays light
+    if name == "plan_many":
+        from .batch import plan_many
+
+        return plan_many
+    if name == "replan":
+        from .replan import replan
+
+        return replan
+    raise AttributeError(f"module 'pivotgait' has no attribute {name!r}")

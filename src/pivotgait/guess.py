@@ -1,0 +1,102 @@
+"""Rough initial input series (Fig. 4: "first defines a rough trajectory").
+
+The stance (the midpoint of the segment and its angle) is interpolated from the
+start to the goal; footstep ``m`` of stance ``t = m // 2`` is put at
+``centre(t/k) -+ l/2 (cos sigma, sin sigma)`` (left -, right +). The chain
+variables follow from the footsteps by geometry and are clipped into the
+bounds. Two shapes are offered: ``"line"`` interpolates the heading linearly
+along the straight line; ``"turn"`` turns toward the goal first, walks, and
+turns to the final heading (the way a person walks to a far goal).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .footsteps import wrap_angle
+from .problem import Problem
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["initial_guess"]
+
+
+def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, FloatArray]:
+    k = prob.k
+    x0, y0, th0, l10, _ = prob.start
+    xd, yd, thd = prob.goal
+    l_goal = prob.l_desired
+    c0 = np.array([x0, y0]) + 0.5 * l10 * np.array([math.cos(th0), math.sin(th0)])
+    cd = np.array([xd, yd]) + 0.5 * l_goal * np.array([math.cos(thd), math.sin(thd)])
+    s = np.linspace(0.0, 1.0, k + 1)
+    if shape == "line" or k < 3:
+        centres = c0[None, :] + s[:, None] * (cd - c0)[None, :]
+        sig = th0 + s * (thd - th0)
+        return centres, sig
+    # "turn": face the goal direction (segment angle = bearing - pi/2), walk, turn back
+    dvec = cd - c0
+    bearing = math.atan2(dvec[1], dvec[0])
+    mid = bearing - math.pi / 2 + (math.pi if backward else 0.0)
+    mid = th0 + wrap_angle(mid - th0)
+    thd_b = mid + wrap_angle(thd - mid)
+    if prob.turn == "cw" and mid > th0:
+        mid -= 2 * math.pi
+    if prob.turn == "ccw" and mid < th0:
+        mid += 2 * math.pi
+    t1 = max(1, round(k * 0.3))
+    t2 = max(t1 + 1, k - max(1, round(k * 0.3)))
+    sig = np.empty(k + 1)
+    centres = np.empty((k + 1, 2))
+    for t in range(k + 1):
+        if t <= t1:
+            sig[t] = th0 + (mid - th0) * t / t1
+        elif t <= t2:
+            sig[t] = mid
+        else:
+            sig[t] = mid + (thd - mid) * (t - t2) / max(1, k - t2)
+        f = np.clip((t - t1 / 2) / max(1e-9, (t2 + (k - t2) / 2) - t1 / 2), 0.0, 1.0)
+        centres[t] = c0 + f * dvec
+    del thd_b
+    return centres, sig
+
+
+def initial_guess(prob: Problem, *, shape: str = "line", backward: bool = False) -> FloatArray:
+    """A rough decision vector ``z`` for ``prob`` (not necessarily feasible).
+
+    Args:
+        prob: the problem (its ``goal[2]`` sets the heading branch).
+        shape: ``"line"`` or ``"turn"``.
+        backward: for ``"turn"``: face away from the goal and walk backwards.
+    """
+    k = prob.k
+    centres, sig = _stances(prob, shape, backward)
+    x0, y0, th0, l10, _ = prob.start
+    l = prob.l_desired
+    feet = np.empty((2 * k + 2, 2))
+    feet[0] = (x0, y0)
+    feet[1] = (x0 + l10 * math.cos(th0), y0 + l10 * math.sin(th0))
+    for t in range(1, k + 1):
+        e = np.array([math.cos(sig[t]), math.sin(sig[t])])
+        feet[2 * t] = centres[t] - 0.5 * l * e
+        feet[2 * t + 1] = centres[t] + 0.5 * l * e
+    feet[2 * k] = prob.goal[:2]
+    # segment angles (left -> right) and lengths from the footsteps
+    seg = np.diff(feet, axis=0)
+    sign = np.ones(2 * k + 1)
+    sign[1::2] = -1.0
+    vec = seg * sign[:, None]
+    lam_all = np.hypot(vec[:, 0], vec[:, 1])
+    ang = np.arctan2(vec[:, 1], vec[:, 0])
+    sigma = np.empty(2 * k + 1)
+    sigma[0] = th0
+    for j in range(1, 2 * k + 1):
+        sigma[j] = sigma[j - 1] + wrap_angle(ang[j] - sigma[j - 1])
+    w = np.diff(sigma)
+    p = sign[1:] * w
+    z = np.zeros(prob.n)
+    z[: prob.n_p] = p
+    z[prob.n_p : prob.n_p + prob.n_lam] = lam_all[1:]
+    return np.clip(z, prob.lb, prob.ub)

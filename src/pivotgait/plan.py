@@ -1,0 +1,150 @@
+"""The result of planning: inputs, states, footsteps, energies; it checks itself."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .energy import Variant, chain_energy, swing_integrals, swing_rho
+from .errors import Attempt
+from .footsteps import Footstep, wrap_angle
+from .limits import Violation, check_footsteps
+from .model import chain_from_inputs, rollout
+from .robot import Robot
+
+FloatArray = NDArray[np.float64]
+
+GOAL_TOL = 5e-4
+"""The paper's allowable error for the target state, e = 0.0005 (Sec. II-B)."""
+
+__all__ = ["GOAL_TOL", "Plan", "plan_energy"]
+
+
+def plan_energy(
+    start: FloatArray, inputs: FloatArray, *, robot: Robot, variant: Variant = "solved"
+) -> tuple[float, float, FloatArray, FloatArray]:
+    """Energies of a plan over its 2k swings.
+
+    Returns:
+        ``(A, A', rho per swing, rho' per swing)``: Eq. 10 [N s] and Eq. 25 [N^2 s].
+    """
+    p, lam = chain_from_inputs(start, inputs)
+    lam_all = np.concatenate(([start[3]], lam))
+    Ap, rho_p, _, _ = chain_energy(lam_all, p, integrals=swing_integrals(robot, variant=variant))
+    rho = np.array(
+        [
+            swing_rho(lam_all[i] / 2, lam_all[i + 1] / 2, p[i], robot=robot, variant=variant)
+            for i in range(p.shape[0])
+        ]
+    )
+    return float(rho.sum()), Ap, rho, rho_p
+
+
+@dataclass
+class Plan:
+    """A footstep plan of ``sow`` Steps-of-Walking.
+
+    Attributes:
+        robot: the profile planned for.
+        start: initial state ``(x, y, theta, l1, l2)`` [m, m, rad, m, m].
+        goal: ``(x_d, y_d, theta_d)`` as requested [m, m, rad].
+        inputs: input series ``U_k``, shape (k, 4), rows ``(uA, uB, ul1, ul2)`` [rad, rad, m, m].
+        states: ``q^0 .. q^k``, shape (k + 1, 5).
+        footsteps: the 2 + 2k footsteps (initial left, initial right, then the swings).
+        goal_error: ``|(x^k - x_d, y^k - y_d, wrap(theta^k - theta_d))|`` [m, rad].
+        energy_A: Eq. 10, sum of ``int f dt`` over the 2k swings [N s].
+        energy_A_prime: Eq. 25, sum of ``int f^2 dt`` over the 2k swings [N^2 s].
+        iterations: solver iterations summed over every k tried.
+        time_ms: wall time of planning [ms].
+        method: ``"sqp"`` or ``"paper"``.
+        attempts: every step count tried and how it ended.
+        k_min_eq5: the initial step count of Eq. 5.
+        options: the planning options (energy, turn, final stance).
+    """
+
+    robot: Robot
+    start: FloatArray
+    goal: FloatArray
+    inputs: FloatArray
+    states: FloatArray
+    footsteps: list[Footstep]
+    goal_error: float
+    energy_A: float
+    energy_A_prime: float
+    iterations: int
+    time_ms: float
+    method: str
+    attempts: tuple[Attempt, ...] = ()
+    k_min_eq5: int = 0
+    options: dict[str, Any] = field(default_factory=dict)
+    solution: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def sow(self) -> int:
+        """Number of Steps-of-Walking k."""
+        return int(self.inputs.shape[0])
+
+    def check(self, *, tol: float = 1e-6) -> list[Violation]:
+        """Every limit the plan breaks, recomputed from its footsteps (empty when valid).
+
+        Checks alternation, foot distance, landing sector, relative yaw, sole
+        clearance, the pivot bound on the inputs, the goal, and that states and
+        footsteps agree.
+        """
+        out = check_footsteps(self.footsteps, robot=self.robot, tol=tol)
+        pmax = self.robot.pivot_max_rad
+        for k, (ua, ub, _, _) in enumerate(self.inputs):
+            for name, val in (("uA", ua), ("uB", ub)):
+                if abs(val) > pmax + tol:
+                    out.append(Violation(f"pivot_{name}", 2 * k + 2, float(val), f"[-{pmax:.6g}, {pmax:.6g}] rad"))
+        err = self.goal_residual()
+        if err > GOAL_TOL:
+            out.append(Violation("goal", -1, err, f"<= {GOAL_TOL}"))
+        left_final = self.footsteps[-2]
+        if math.hypot(left_final.x - self.states[-1, 0], left_final.y - self.states[-1, 1]) > 1e-6:
+            out.append(Violation("state_mismatch", len(self.footsteps) - 2, 0.0, "footsteps match states"))
+        return out
+
+    def goal_residual(self) -> float:
+        """Goal error computed from the final left footstep and the final segment [m, rad]."""
+        L, R = self.footsteps[-2], self.footsteps[-1]
+        theta = math.atan2(R.y - L.y, R.x - L.x)
+        return math.sqrt(
+            (L.x - self.goal[0]) ** 2
+            + (L.y - self.goal[1]) ** 2
+            + wrap_angle(theta - self.goal[2]) ** 2
+        )
+
+    @property
+    def ok(self) -> bool:
+        """True when :meth:`check` finds nothing."""
+        return not self.check()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON plan contract (see the README)."""
+        return {
+            "sow": self.sow,
+            "start": [float(v) for v in self.start],
+            "goal": [float(v) for v in self.goal],
+            "inputs": [[float(v) for v in row] for row in self.inputs],
+            "states": [[float(v) for v in row] for row in self.states],
+            "footsteps": [f.to_dict() for f in self.footsteps],
+            "goal_error": float(self.goal_error),
+            "energy": {"A": float(self.energy_A), "A_prime": float(self.energy_A_prime)},
+            "iterations": int(self.iterations),
+            "time_ms": float(self.time_ms),
+            "robot": self.robot.name,
+        }
+
+    def summary_rows(self) -> list[tuple[int, str, float, float, float]]:
+        """``(index, side, x, y, yaw)`` per footstep, for tables."""
+        return [(i, f.side, f.x, f.y, f.yaw) for i, f in enumerate(self.footsteps)]
+
+
+def states_from_inputs(start: FloatArray, inputs: FloatArray) -> FloatArray:
+    """States of Eq. 3-4 for the inputs (a thin alias of :func:`pivotgait.model.rollout`)."""
+    return rollout(start, inputs)

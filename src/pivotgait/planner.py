@@ -1,0 +1,290 @@
+"""``plan()``: from a start and a goal to footsteps (Fig. 4 with the k search of Sec. II-B).
+
+1. Validate the input; choose the heading branch (a commanded turn picks the
+   direction of a half turn).
+2. Step counts: Eq. 5's ``k_min`` is reported; the search starts at a rigorous
+   lower bound instead (``k_lower_bound``), so that no smaller plan is skipped:
+   the left foot moves at most one chord per swing, and each foot turns by at
+   most the width of the relative-yaw range per swing.
+3. For each k: build a :class:`~pivotgait.problem.Problem`, solve it from rough
+   initial guesses, and accept the first plan that passes its own check. A k
+   whose plans are impractical (Sec. III-B/C) is followed by k + 1, up to ``k_max``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import Attempt, InfeasibleError, InputError
+from .footsteps import wrap_angle
+from .guess import initial_guess
+from .model import inputs_from_chain, rollout
+from .plan import GOAL_TOL, Plan, plan_energy
+from .problem import FinalStance, Objective, Problem, Solution, Turn
+from .robot import Robot, get_robot
+from .solvers import paper as paper_solver
+from .solvers import sqp as sqp_solver
+
+FloatArray = NDArray[np.float64]
+
+METHODS = ("sqp", "paper")
+TURNS = ("cw", "ccw")
+FINAL_STANCES = ("parallel", "free")
+DEFAULT_START = (0.0, 0.0, 0.0, 0.19, 0.19)
+DEFAULT_MAX_DISTANCE_M = 10.0
+
+__all__ = ["DEFAULT_START", "METHODS", "k_bounds", "plan", "validate_start"]
+
+
+def _numbers(name: str, value: Any, count: int) -> FloatArray:
+    if isinstance(value, (str, bytes)):
+        raise InputError(f"{name} must be {count} numbers, got the text {value!r}")
+    try:
+        seq = list(value)
+    except TypeError:
+        raise InputError(f"{name} must be {count} numbers, got {value!r}") from None
+    if len(seq) != count:
+        raise InputError(f"{name} must have exactly {count} numbers, got {len(seq)}: {seq!r}")
+    out = np.empty(count)
+    for i, v in enumerate(seq):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise InputError(f"{name}[{i}] must be a number, got {type(v).__name__} {v!r}")
+        if not math.isfinite(float(v)):
+            raise InputError(f"{name}[{i}] = {v!r} is not finite; valid: any finite number")
+        out[i] = float(v)
+    return out
+
+
+def validate_start(start: FloatArray, robot: Robot) -> None:
+    """Raise :class:`InputError` when the initial feet already break a limit."""
+    for i, name in ((3, "l1"), (4, "l2")):
+        if not (robot.l_min_m <= start[i] <= robot.l_max_m):
+            raise InputError(
+                f"start {name} = {start[i]!r} m is outside the robot's foot distance range; "
+                f"valid: {robot.l_min_m} <= {name} <= {robot.l_max_m} m"
+            )
+    gap = start[3] - robot.sole_width_m
+    if gap < robot.clearance_m:
+        raise InputError(
+            f"start l1 = {start[3]!r} m puts the parallel soles {gap:.4f} m apart; "
+            f"valid: l1 >= sole_width_m + clearance_m = {robot.sole_width_m + robot.clearance_m:.4f} m"
+        )
+
+
+def _heading_delta(theta0: float, theta_d: float, turn: Turn | None) -> float:
+    d = wrap_angle(theta_d - theta0)
+    if turn == "cw" and d >= math.pi - 1e-9:
+        d -= 2 * math.pi
+    if turn == "ccw" and d <= -math.pi + 1e-9:
+        d += 2 * math.pi
+    return d
+
+
+def k_bounds(
+    start: FloatArray, goal_branch: FloatArray, robot: Robot, *, final_stance: FinalStance, l_goal_m: float
+) -> tuple[int, int]:
+    """``(k_min of Eq. 5, rigorous lower bound on k)``.
+
+    Eq. 5: ``k_min = ROUNDUP(D / 2 l_x)``, D between the centres of the initial
+    segment and of the goal segment (taken at length ``l_goal_m``). Lower bound:
+    the left foot moves at most ``first_chord_m`` in the first swing and
+    ``max_chord_m`` in each later one; with a parallel final stance each foot
+    must also turn by the goal heading change, at most
+    ``yaw_turn_per_swing_rad`` per swing.
+    """
+    x0, y0, th0, l10, _ = start
+    xd, yd, thd = goal_branch
+    c0 = np.array([x0 + 0.5 * l10 * math.cos(th0), y0 + 0.5 * l10 * math.sin(th0)])
+    cd = np.array([xd + 0.5 * l_goal_m * math.cos(thd), yd + 0.5 * l_goal_m * math.sin(thd)])
+    D = float(np.linalg.norm(cd - c0))
+    k_eq5 = max(1, math.ceil(D / (2 * robot.step_lx_m) - 1e-12))
+    dist = math.hypot(xd - x0, yd - y0)
+    k_dist = 1 if dist <= robot.first_chord_m else 1 + math.ceil(
+        (dist - robot.first_chord_m) / robot.max_chord_m - 1e-12
+    )
+    k_yaw = 1
+    if final_stance == "parallel":
+        k_yaw = max(1, math.ceil(abs(thd - th0) / robot.yaw_turn_per_swing_rad - 1e-9))
+    return k_eq5, max(k_dist, k_yaw)
+
+
+def _solve_k(prob: Problem, method: str, *, record: bool) -> tuple[Solution | None, list[Solution]]:
+    tried: list[Solution] = []
+    guesses = [("line", False), ("turn", False), ("turn", True)]
+    for shape, backward in guesses:
+        z0 = initial_guess(prob, shape=shape, backward=backward)
+        if method == "paper":
+            sol = paper_solver.solve(prob, z0, record=record)
+        else:
+            sol = sqp_solver.solve(prob, z0, record=record)
+        tried.append(sol)
+        if sol.success:
+            return sol, tried
+        if method == "paper":
+            break  # Fig. 4 adds a step instead of restarting
+    return None, tried
+
+
+def plan(
+    goal: Sequence[float],
+    *,
+    start: Sequence[float] | None = None,
+    robot: Robot | str | None = None,
+    method: str | None = None,
+    energy: bool = True,
+    turn: str | None = None,
+    final_stance: str = "parallel",
+    k_max: int | None = None,
+    objective: Objective | None = None,
+    max_distance_m: float = DEFAULT_MAX_DISTANCE_M,
+    record: bool = False,
+) -> Plan:
+    """Plan footsteps from ``start`` to ``goal`` (Sec. II-B, Fig. 4).
+
+    Args:
+        goal: ``(x_d, y_d, theta_d)`` of the final state [m, m, rad]: the final left
+            foot and the final segment angle (the robot then faces ``theta_d + pi/2``).
+        start: initial state ``(x, y, theta, l1, l2)``; None = (0, 0, 0, 0.19, 0.19).
+        robot: a :class:`Robot`, ``"hrp2"``, a TOML path, or None (HRP-2).
+        method: ``"sqp"`` (default, exact and fast) or ``"paper"`` (Fig. 4 literally).
+        energy: optimise the energy A' (Eq. 25) in the null space; False = f_B alone.
+        turn: ``"cw"`` or ``"ccw"`` commands the first stage's turning direction (Sec. III-E).
+        final_stance: ``"parallel"`` (the final two feet parallel) or ``"free"``.
+        k_max: largest number of SoW to try; None = lower bound + 10.
+        objective: weights and desired inputs of V; None = :class:`Objective` defaults.
+        max_distance_m: goals farther than this from the start are refused [m].
+        record: keep the objective history of the accepted solve (for Fig. 12).
+
+    Returns:
+        A :class:`Plan` that passed its own check.
+
+    Raises:
+        InputError: a bad argument (the message names it and its valid range).
+        InfeasibleError: no plan within ``k_max`` SoW; carries the attempts.
+    """
+    t0 = time.perf_counter()
+    rob = get_robot(robot)
+    g = _numbers("goal", goal, 3)
+    q0 = _numbers("start", DEFAULT_START if start is None else start, 5)
+    meth = "sqp" if method is None else method
+    if meth not in METHODS:
+        raise InputError(f"method {method!r} is unknown; valid: {', '.join(METHODS)}")
+    if turn is not None and turn not in TURNS:
+        raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
+    if final_stance not in FINAL_STANCES:
+        raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
+    if not isinstance(energy, (bool, np.bool_)):
+        raise InputError(f"energy must be True or False, got {energy!r}")
+    if isinstance(max_distance_m, bool) or not isinstance(max_distance_m, (int, float)) or not (
+        math.isfinite(max_distance_m) and max_distance_m > 0
+    ):
+        raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
+    validate_start(q0, rob)
+    dist = math.hypot(g[0] - q0[0], g[1] - q0[1])
+    if dist > max_distance_m:
+        raise InputError(
+            f"goal is {dist:.3f} m from the start; valid: <= max_distance_m = {max_distance_m:g} m "
+            "(raise max_distance_m, CLI --max-distance, to plan farther)"
+        )
+    obj = objective or Objective()
+    turn_t: Turn | None = turn  # type: ignore[assignment]
+    stance: FinalStance = final_stance  # type: ignore[assignment]
+    g_branch = g.copy()
+    g_branch[2] = q0[2] + _heading_delta(q0[2], g[2], turn_t)
+    l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
+    k_eq5, k_lb = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
+    if turn_t is not None:
+        k_lb = max(k_lb, 1)
+    if k_max is None:
+        k_hi = k_lb + 10
+    else:
+        if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
+            raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
+        k_hi = int(k_max)
+    k_first = k_eq5 if meth == "paper" else k_lb
+    attempts: list[Attempt] = []
+    for k in range(1, min(k_first, k_hi + 1)):
+        attempts.append(Attempt(k, "certificate", math.nan, "below the reachability lower bound"))
+    if k_first > k_hi:
+        raise InfeasibleError(
+            f"no plan within k_max = {k_hi} SoW: the goal needs at least {k_lb} SoW "
+            f"({dist:.3f} m away, heading change {math.degrees(g_branch[2] - q0[2]):.1f} deg)",
+            tuple(attempts),
+        )
+    iterations = 0
+    best_err = math.inf
+    for k in range(k_first, k_hi + 1):
+        prob = Problem(
+            robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=bool(energy),
+            turn=turn_t, final_stance=stance,
+        )
+        sol, tried = _solve_k(prob, meth, record=record)
+        iterations += sum(s.iterations for s in tried)
+        err_k = min(s.goal_error for s in tried)
+        best_err = min(best_err, err_k)
+        if sol is None:
+            worst = tried[-1]
+            attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
+            continue
+        result = _make_plan(prob, sol, g, meth, iterations, t0, attempts, k_eq5, energy, turn, final_stance)
+        problems = result.check()
+        if problems:
+            attempts.append(Attempt(k, "limit", err_k, "; ".join(str(v) for v in problems[:3])))
+            continue
+        attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
+        result.attempts = tuple(attempts)
+        result.time_ms = (time.perf_counter() - t0) * 1e3
+        return result
+    raise InfeasibleError(
+        f"no plan within k_max = {k_hi} SoW meets every limit; closest goal error "
+        f"{best_err:.4g} (needs <= {GOAL_TOL}); tried k = {k_first}..{k_hi}",
+        tuple(attempts),
+        best_err,
+    )
+
+
+def _make_plan(
+    prob: Problem,
+    sol: Solution,
+    goal: FloatArray,
+    method: str,
+    iterations: int,
+    t0: float,
+    attempts: list[Attempt],
+    k_eq5: int,
+    energy: bool,
+    turn: str | None,
+    final_stance: str,
+) -> Plan:
+    p, lam, _ = prob.unpack(sol.z)
+    U = inputs_from_chain(prob.start, p, lam)
+    states = rollout(prob.start, U)
+    A, Ap, _, _ = plan_energy(prob.start, U, robot=prob.robot)
+    fs = prob.footsteps(sol.z)
+    res = states[-1, :3] - goal
+    res[2] = wrap_angle(res[2])
+    plan_ = Plan(
+        robot=prob.robot,
+        start=prob.start.copy(),
+        goal=goal.copy(),
+        inputs=U,
+        states=states,
+        footsteps=fs,
+        goal_error=float(np.linalg.norm(res)),
+        energy_A=A,
+        energy_A_prime=Ap,
+        iterations=iterations,
+        time_ms=(time.perf_counter() - t0) * 1e3,
+        method=method,
+        attempts=tuple(attempts),
+        k_min_eq5=k_eq5,
+        options={"energy": energy, "turn": turn, "final_stance": final_stance},
+    )
+    plan_.solution = sol
+    return plan_

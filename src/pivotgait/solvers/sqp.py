@@ -1,0 +1,197 @@
+"""The default solver: sequential quadratic programming with DAQP (Fig. 4, solved exactly).
+
+It keeps the structure of Fig. 4: every iteration makes a Newton-Raphson step
+on the goal (``J_k d = -e``, the ``J^+ K_p e`` part) and uses the remaining
+freedom, the null space of ``J_k``, to decrease the evaluation function ``V``.
+The difference is that the limits are inequality constraints of each step
+instead of penalties, so one small QP per iteration does both at once:
+
+    min_d  1/2 d' H d + grad V' d
+    s.t.   J_goal d = -e                 (goal rows, soft: elastic when infeasible)
+           A_lin (z + d) <= b_lin        (sector, relative yaw, turn; exact)
+           gap + J_gap d >= clearance    (sole clearance, linearised)
+           lb <= z + d <= ub             (lengths, pivots, adjustments)
+
+``H`` is the exact Hessian of ``V`` plus the curvature of the goal rows weighted
+by their multipliers, made positive definite. Steps are accepted by a
+backtracking line search on an l1 merit function. When the goal rows cannot be
+met with the limits (too few SoW), the QP's soft goal rows absorb the
+violation; the residual then stalls and the solver reports ``"infeasible"``
+quickly instead of grinding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import Problem, Solution
+
+FloatArray = NDArray[np.float64]
+
+_SENSE_EQ = 5
+_SENSE_EQ_SOFT = 5 + 8
+_INF = 1e30
+
+
+def _make_pd(H: FloatArray, floor: float = 1e-6) -> FloatArray:
+    w, V = np.linalg.eigh(0.5 * (H + H.T))
+    if w[0] >= floor:
+        return H
+    w = np.maximum(w, floor + 1e-3 * max(1.0, float(np.abs(w).max())) * 0)
+    w = np.maximum(w, floor)
+    return (V * w) @ V.T
+
+
+def _merit(prob: Problem, z: FloatArray, nu: float) -> tuple[float, float, float]:
+    ch = prob.chain(z)
+    r = ch.goal() - prob.goal
+    V = prob.objective_only(z)
+    gap = prob.clearance_only(z, ch)
+    lin = prob.A_lin @ z - prob.b_lin
+    infeas = (
+        float(np.abs(r).sum())
+        + float(np.maximum(0.0, prob.robot.clearance_m - gap).sum())
+        + float(np.maximum(0.0, lin).sum())
+    )
+    return V + nu * infeas, infeas, float(np.linalg.norm(r))
+
+
+def solve(
+    problem: Problem,
+    z0: FloatArray,
+    *,
+    max_iter: int = 60,
+    goal_tol: float = 1e-9,
+    record: bool = False,
+) -> Solution:
+    """Solve one :class:`Problem` from the initial guess ``z0``.
+
+    Args:
+        problem: the problem at a fixed k.
+        z0: initial guess (clipped into the bounds).
+        max_iter: iteration cap.
+        goal_tol: goal residual at which the goal counts as reached [m, rad]; far
+            below the paper's 0.0005 so that plans are exact.
+        record: keep ``(B, A')`` per iteration in ``Solution.history``.
+    """
+    prob = problem
+    z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
+    n = prob.n
+    nu = 10.0
+    mu = np.zeros(2)
+    history: list[tuple[float, float]] = []
+    clr = prob.robot.clearance_m
+    n_lin = prob.A_lin.shape[0]
+    stall = 0
+    best_res = math.inf
+    status = "max_iter"
+    it = 0
+    lin_lo = np.full(n_lin, -_INF)
+    sense = np.zeros(n + 3 + n_lin + 2 * prob.k, dtype=np.int32)
+    sense[n : n + 3] = _SENSE_EQ
+    sense_soft = sense.copy()
+    sense_soft[n : n + 3] = _SENSE_EQ_SOFT
+    sense_soft[n + 3 + n_lin :] = 8  # clearance rows elastic too
+    for it in range(1, max_iter + 1):
+        ch = prob.chain(z)
+        r, Jr = prob.goal_residual(z, ch)
+        V, g, H = prob.objective_value(z)
+        gap, Jg = prob.clearance(z, ch)
+        if record:
+            B, Ap, _ = prob.objective_terms(z)
+            history.append((B, Ap))
+        # Lagrangian curvature of the goal position rows
+        if np.any(mu != 0.0):
+            H = H + ch_hess(prob, ch, mu)
+        Hq = _make_pd(H)
+        A = np.vstack((Jr, prob.A_lin, Jg))
+        bu = np.concatenate((prob.ub - z, -r, prob.b_lin - prob.A_lin @ z, np.full(2 * prob.k, _INF)))
+        bl = np.concatenate((prob.lb - z, -r, lin_lo, clr - gap))
+        d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense)
+        soft_violated = False
+        if flag < 0:
+            # the goal cannot be met by this step within the limits: elastic goal rows
+            d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense_soft)
+            soft_violated = True
+            if flag < 0:
+                status = "infeasible"
+                break
+        lam = info["lam"]
+        # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
+        mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
+        lam_abs = float(np.abs(lam[n:]).max()) if lam.size > n else 0.0
+        if not soft_violated:
+            nu = max(nu, 1.5 * lam_abs + 1.0)
+        res = float(np.linalg.norm(r))
+        # line search on the l1 merit
+        phi0, infeas0, _ = _merit(prob, z, nu)
+        pred = float(g @ d) - nu * infeas0
+        alpha = 1.0
+        accepted = False
+        for _ in range(12):
+            zt = z + alpha * d
+            phi, _, _ = _merit(prob, zt, nu)
+            if phi <= phi0 + 1e-4 * alpha * min(pred, 0.0) or alpha < 1e-3 and phi <= phi0:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            zt = z + alpha * d
+        step = float(np.abs(zt - z).max())
+        z = np.clip(zt, prob.lb, prob.ub)
+        # stall detection for an unreachable goal at this k
+        if soft_violated:
+            if res < 0.98 * best_res:
+                stall = 0
+            else:
+                stall += 1
+            if stall >= 4:
+                status = "infeasible"
+                break
+        best_res = min(best_res, res)
+        if step < 1e-9 or (
+            step < 1e-7 and res < goal_tol and abs(float(g @ d)) < 1e-12 * (1 + abs(V))
+        ):
+            viol = prob.violations(z)
+            if viol["goal"] < goal_tol and max(viol["clearance"], viol["linear"]) < 1e-9:
+                status = "solved"
+                break
+            if soft_violated:
+                status = "infeasible"
+                break
+    viol = prob.violations(z)
+    ok = viol["goal"] <= max(goal_tol, 1e-7) and max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8
+    if ok and status != "solved":
+        status = "solved" if status == "max_iter" else status
+    if not ok and status == "solved":
+        status = "limit"
+    if ok:
+        status = "solved"
+    if record:
+        B, Ap, _ = prob.objective_terms(z)
+        history.append((B, Ap))
+    return Solution(
+        problem=prob,
+        z=z,
+        success=ok,
+        status=status,
+        iterations=it,
+        goal_error=viol["goal"],
+        objective=prob.objective_value(z)[0],
+        history=history,
+    )
+
+
+def ch_hess(prob: Problem, ch: object, mu: FloatArray) -> FloatArray:
+    """Curvature ``mu . d2(x^k, y^k)/dz2`` of the goal position rows, shape (n, n)."""
+    from ..model import Chain
+
+    assert isinstance(ch, Chain)
+    H = np.zeros((prob.n, prob.n))
+    m = prob.n_p + prob.n_lam
+    H[:m, :m] = ch.goal_position_hessian(mu)
+    return H
