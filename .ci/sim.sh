@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Walking on a humanoid model (issue 6): the [sim] extra in its own virtual env
+# (.venv-sim, since pin caps numpy), then the sim-marked tests.
+# Needs only PyPI at install time; the tests download nothing (the robot files
+# come from the installed example-robot-data package).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY="${PYTHON:-python3}"
+if [ ! -x .venv-sim/bin/python ]; then
+  "$PY" -m venv .venv-sim
+fi
+.venv-sim/bin/python -m pip install --quiet --upgrade pip
+.venv-sim/bin/python -m pip install --quiet -e ".[sim,test]"
+export MPLBACKEND=Agg
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
+.venv-sim/bin/python -m pytest -m sim tests/test_walk_sim.py -q

@@ -1,0 +1,227 @@
+"""Walking on a real humanoid model (TALOS): IK, profile, multibody ZMP, MuJoCo.
+
+Needs the ``[sim]`` extra (pinocchio, example-robot-data, mujoco); run with
+``pytest -m sim tests/test_walk_sim.py`` in the sim environment (``.ci/sim.sh``).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+from dataclasses import replace
+from importlib import resources
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+try:
+    importlib.metadata.distribution("example-robot-data")
+except importlib.metadata.PackageNotFoundError:
+    pytest.skip("example-robot-data is not installed", allow_module_level=True)
+
+from pivotgait.errors import InputError  # noqa: E402
+from pivotgait.footsteps import Footstep  # noqa: E402
+from pivotgait.robot import Robot, load_robot  # noqa: E402
+from pivotgait.walk import walking_pattern  # noqa: E402
+
+pytestmark = pytest.mark.sim
+
+humanoid = pytest.importorskip("pivotgait.walk.humanoid")
+dynamics = pytest.importorskip("pivotgait.walk.dynamics")
+
+
+def _profile() -> Robot:
+    path = resources.files("pivotgait") / "data" / "talos.toml"
+    with resources.as_file(path) as p:
+        return load_robot(p)
+
+
+TALOS = _profile()
+W = TALOS.l_min_m
+
+
+def frames_to_footsteps(frames: list[tuple[float, float, float]]) -> list[Footstep]:
+    """Footsteps from stance frames (x, y, heading): frame 0 both feet, then one per swing."""
+
+    def foot(side: str, frame: tuple[float, float, float]) -> Footstep:
+        x, y, h = frame
+        sgn = 1.0 if side == "left" else -1.0
+        return Footstep(
+            side,  # type: ignore[arg-type]
+            x + sgn * W / 2 * math.cos(h + math.pi / 2),
+            y + sgn * W / 2 * math.sin(h + math.pi / 2),
+            h,
+        )
+
+    steps = [foot("left", frames[0]), foot("right", frames[0])]
+    for j, fr in enumerate(frames[1:]):
+        steps.append(foot("left" if j % 2 == 0 else "right", fr))
+    steps.append(foot("left" if len(steps) % 2 == 0 else "right", frames[-1]))
+    return steps
+
+
+def straight(n: int, step_m: float) -> list[Footstep]:
+    return frames_to_footsteps([(W / 2, step_m * j, math.pi / 2) for j in range(n + 1)])
+
+
+def arc(n: int, *, radius_m: float, turn_rad: float) -> list[Footstep]:
+    cx = W / 2 - radius_m
+    return frames_to_footsteps(
+        [
+            (
+                cx + radius_m * math.cos(j * turn_rad),
+                radius_m * math.sin(j * turn_rad),
+                math.pi / 2 + j * turn_rad,
+            )
+            for j in range(n + 1)
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def talos():  # type: ignore[no-untyped-def]
+    return humanoid.load_talos()
+
+
+# --------------------------------------------------------------------------------
+# model and profile
+# --------------------------------------------------------------------------------
+def test_model_files_come_from_the_installed_package(talos) -> None:  # type: ignore[no-untyped-def]
+    root = humanoid.robot_data_dir()
+    assert (root / "robots" / "talos_data" / "robots" / "talos_reduced.urdf").is_file()
+    assert talos.model.nv == 18  # free flyer + 12 leg joints
+    assert talos.mass_kg == pytest.approx(TALOS.mass_kg, rel=1e-6)
+    assert talos.sole_length_m == TALOS.sole_length_m
+    assert talos.sole_width_m == TALOS.sole_width_m
+    # half-sitting: soles on the floor, 0.17 m apart (the profile's l_min)
+    left = talos.sole_pose(talos.q_ref, talos.left_sole).translation
+    right = talos.sole_pose(talos.q_ref, talos.right_sole).translation
+    assert abs(left[2]) < 1e-4 and abs(right[2]) < 1e-4
+    assert np.linalg.norm(left - right) == pytest.approx(TALOS.l_min_m, abs=1e-3)
+
+
+def test_profile_is_a_valid_robot_with_the_model_timing() -> None:
+    assert TALOS.name == "talos"
+    assert TALOS.l_min_m < TALOS.l_max_m
+    assert TALOS.yaw_rel_min_rad < 0.0 < TALOS.yaw_rel_max_rad
+
+
+@pytest.mark.parametrize("distance", [TALOS.l_min_m, TALOS.l_max_m, 1.3 * TALOS.l_max_m])
+@pytest.mark.parametrize(
+    "direction", [-TALOS.sector_half_angle_rad, 0.0, TALOS.sector_half_angle_rad]
+)
+@pytest.mark.parametrize("yaw_rel", [TALOS.yaw_rel_min_rad, 0.0, TALOS.yaw_rel_max_rad])
+def test_profile_limits_are_reachable_with_reserve(
+    talos, distance: float, direction: float, yaw_rel: float
+) -> None:  # type: ignore[no-untyped-def]
+    # every corner of the profile's landing set, and 30 % beyond l_max, is reachable
+    # with a level pelvis and 0.05 rad joint margin
+    assert humanoid.stance_reachable(
+        talos,
+        distance_m=distance,
+        direction_rad=direction,
+        yaw_rel_rad=yaw_rel,
+        com_height_m=TALOS.com_height_m,
+    )
+
+
+def test_reachability_knows_the_real_limits(talos) -> None:  # type: ignore[no-untyped-def]
+    # the checker does reject: hip-yaw limits forbid 40 deg toe-in, hip roll a 0.5 m side step
+    assert not humanoid.stance_reachable(
+        talos,
+        distance_m=TALOS.l_min_m,
+        direction_rad=0.0,
+        yaw_rel_rad=-math.radians(40),
+        com_height_m=TALOS.com_height_m,
+    )
+    assert not humanoid.stance_reachable(
+        talos, distance_m=0.5, direction_rad=0.0, yaw_rel_rad=0.0, com_height_m=TALOS.com_height_m
+    )
+
+
+# --------------------------------------------------------------------------------
+# whole-body IK
+# --------------------------------------------------------------------------------
+WALKS = {
+    "straight": straight(4, 0.25),
+    "arc": arc(6, radius_m=1.0, turn_rad=math.radians(12)),
+    "turn_in_place": arc(4, radius_m=0.0, turn_rad=math.radians(15)),
+}
+
+
+@pytest.fixture(scope="module")
+def walk_ik(talos):  # type: ignore[no-untyped-def]
+    out = {}
+    for name, steps in WALKS.items():
+        pat = walking_pattern(steps, robot=TALOS)
+        out[name] = (pat, humanoid.solve_walk_ik(talos, pat))
+    return out
+
+
+@pytest.mark.parametrize("name", list(WALKS))
+def test_ik_reproduces_feet_and_com_within_1mm(talos, walk_ik, name: str) -> None:  # type: ignore[no-untyped-def]
+    pat, ik = walk_ik[name]
+    s = ik.summary(talos)
+    assert s["foot_error_max_m"] < 1e-3
+    assert s["com_error_max_m"] < 1e-3
+    assert s["foot_rot_error_max_rad"] < 1e-3
+    assert s["n_soft_samples"] == 0
+    # independent check by forward kinematics at a few samples
+    for k in (0, pat.n // 3, pat.n // 2, pat.n - 1):
+        q = ik.q[k]
+        left = talos.sole_pose(q, talos.left_sole)
+        assert np.linalg.norm(left.translation - pat.left[k, :3]) < 1e-3
+        yaw = math.atan2(left.rotation[1, 0], left.rotation[0, 0])
+        assert abs(math.remainder(yaw - pat.left[k, 3], 2 * math.pi)) < 1e-3
+        assert np.linalg.norm(talos.com(q) - pat.com[k]) < 1e-3
+
+
+@pytest.mark.parametrize("name", list(WALKS))
+def test_ik_respects_joint_limits(talos, walk_ik, name: str) -> None:  # type: ignore[no-untyped-def]
+    _, ik = walk_ik[name]
+    m = talos.model
+    qa = ik.q[:, 7:]
+    assert np.all(qa >= m.lowerPositionLimit[7:] + 0.02 - 1e-6)
+    assert np.all(qa <= m.upperPositionLimit[7:] - 0.02 + 1e-6)
+    assert np.all(np.abs(ik.v[:, 6:]) <= m.velocityLimit[6:] * (1 + 1e-4))
+    assert ik.q.shape == (len(ik.t), m.nq)
+
+
+def test_ik_caps_velocity_on_a_too_fast_pattern(talos) -> None:  # type: ignore[no-untyped-def]
+    # 0.25 s swings of 0.6 m: the legs would need more than their velocity limits
+    fast = replace(TALOS, t_single_s=0.25, t_double_s=0.05, swing_height_m=0.08)
+    pat = walking_pattern(straight(2, 0.3), robot=fast, t_start_s=1.0, t_shift_s=0.3)
+    ik = humanoid.solve_walk_ik(talos, pat)
+    ratio = np.abs(ik.v[:, 6:]) / talos.model.velocityLimit[6:]
+    assert ratio.max() <= 1 + 1e-4  # the QP's primal tolerance
+    assert ik.n_soft_samples > 0  # it had to give up exactness, and says so
+    assert ik.foot_error_m.max() > 1e-3
+
+
+def test_ik_rejects_an_unreachable_start(talos) -> None:  # type: ignore[no-untyped-def]
+    steps = [Footstep("left", 0.0, 0.0, math.pi / 2), Footstep("right", 0.9, 0.0, math.pi / 2)]
+    pat = walking_pattern(steps, robot=TALOS, t_start_s=0.5, t_end_s=0.5, t_shift_s=0.2)
+    with pytest.raises(InputError, match="cannot stand"):
+        humanoid.solve_walk_ik(talos, pat)
+
+
+# --------------------------------------------------------------------------------
+# multibody ZMP
+# --------------------------------------------------------------------------------
+def test_multibody_zmp_of_standing_is_the_com_projection(talos) -> None:  # type: ignore[no-untyped-def]
+    steps = straight(0, 0.0)[:2]
+    pat = walking_pattern(steps, robot=TALOS, t_start_s=0.5, t_end_s=0.5, t_shift_s=0.2)
+    ik = humanoid.solve_walk_ik(talos, pat)
+    mz = dynamics.multibody_zmp(talos, ik, pat)
+    np.testing.assert_allclose(mz.zmp, pat.com[:, :2], atol=1e-6)
+    np.testing.assert_allclose(mz.normal_force_n, talos.mass_kg * 9.81, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(WALKS))
+def test_multibody_zmp_stays_in_support_polygon(talos, walk_ik, name: str) -> None:  # type: ignore[no-untyped-def]
+    pat, ik = walk_ik[name]
+    mz = dynamics.multibody_zmp(talos, ik, pat)
+    assert mz.margin_min_m > 0.02, (name, mz.margin_min_m, mz.margin_min_time_s)
+    # the legs' momentum moves it off the LIPM's ZMP, but by centimetres, not more
+    assert 1e-3 < mz.deviation_from_lipm_max_m < 0.06
