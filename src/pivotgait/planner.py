@@ -143,6 +143,7 @@ def plan(
     k_max: int | None = None,
     objective: Objective | None = None,
     max_distance_m: float = DEFAULT_MAX_DISTANCE_M,
+    forward: bool | None = None,
     record: bool = False,
 ) -> Plan:
     """Plan footsteps from ``start`` to ``goal`` (Sec. II-B, Fig. 4).
@@ -159,6 +160,8 @@ def plan(
         k_max: largest number of SoW to try; None = lower bound + 10.
         objective: weights and desired inputs of V; None = :class:`Objective` defaults.
         max_distance_m: goals farther than this from the start are refused [m].
+        forward: forbid backward swings after the first stage; None = True when a
+            turn is commanded (the robot turns, then walks forward, as in Fig. 11).
         record: keep the objective history of the accepted solve (for Fig. 12).
 
     Returns:
@@ -207,6 +210,7 @@ def plan(
         if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
             raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
         k_hi = int(k_max)
+    fwd = (turn_t is not None) if forward is None else bool(forward)
     k_first = k_eq5 if meth == "paper" else k_lb
     attempts: list[Attempt] = []
     for k in range(1, min(k_first, k_hi + 1)):
@@ -222,7 +226,7 @@ def plan(
     for k in range(k_first, k_hi + 1):
         prob = Problem(
             robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=bool(energy),
-            turn=turn_t, final_stance=stance,
+            turn=turn_t, final_stance=stance, forward=fwd,
         )
         sol, tried = _solve_k(prob, meth, record=record)
         iterations += sum(s.iterations for s in tried)
@@ -284,7 +288,7 @@ def _make_plan(
         method=method,
         attempts=tuple(attempts),
         k_min_eq5=k_eq5,
-        options={"energy": energy, "turn": turn, "final_stance": final_stance},
+        options={"energy": energy, "turn": turn, "final_stance": final_stance, "forward": prob.forward},
     )
     plan_.solution = sol
     return plan_

@@ -87,6 +87,9 @@ class Problem:
         turn: commanded first-stage turn, ``"cw"``, ``"ccw"`` or None.
         final_stance: ``"parallel"`` or ``"free"``.
         turn_min_rad: smallest first-stage heading change when a turn is commanded [rad].
+        forward: forbid backward swings after the first stage (pivots >= 0); the
+            planner sets it when a turn is commanded, so that the robot turns and
+            then walks forward as in Fig. 11.
     """
 
     def __init__(
@@ -101,6 +104,7 @@ class Problem:
         turn: Turn | None = None,
         final_stance: FinalStance = "parallel",
         turn_min_rad: float = math.pi / 12,
+        forward: bool = False,
     ) -> None:
         self.robot = robot
         self.start = np.asarray(start, dtype=float).copy()
@@ -111,6 +115,7 @@ class Problem:
         self.turn = turn
         self.final_stance = final_stance
         self.turn_min_rad = turn_min_rad
+        self.forward = bool(forward)
         k2 = 2 * self.k
         self.n_p = k2
         self.n_lam = k2
@@ -193,6 +198,9 @@ class Problem:
         lo = np.empty(n)
         hi = np.empty(n)
         lo[: self.n_p], hi[: self.n_p] = -r.pivot_max_rad, r.pivot_max_rad
+        if self.forward:
+            # forward walking after the first stage: no backward swing (pivot >= 0)
+            lo[2 : self.n_p] = 0.0
         sl = slice(self.n_p, self.n_p + self.n_lam)
         lo[sl], hi[sl] = r.l_min_m, r.l_max_m
         lo[self.n_p + self.n_lam :] = -math.pi / 2

@@ -91,7 +91,7 @@ def solve(
     problem: Problem,
     z0: FloatArray,
     *,
-    max_iter: int = 3000,
+    max_iter: int = 2000,
     Kp: float = 1.0,
     Kv: float = 0.02,
     w_penalty: float = 1e4,
@@ -141,6 +141,8 @@ def solve(
         if err <= goal_tol * 0.5 and worst <= 0.0:
             status = "solved"
             break
+        if err <= goal_tol and worst > 0.0 and it % 50 == 0:
+            w_penalty = min(w_penalty * 4.0, 1e9)  # goal held, limits still broken: stiffen
         m = prob.n_p + prob.n_lam
         grad_U = M.T @ (gV[:m] + w_penalty * gP[:m])
         J = ch.goal_jacobian() @ M

@@ -1,0 +1,5 @@
+"""``python -m pivotgait``: the command line."""
+
+from .cli import entry
+
+entry()

@@ -1,0 +1,199 @@
+"""General NLP solvers on pivotgait's problem, for comparison (the ``[baselines]`` extra).
+
+Two baselines solve exactly the :class:`~pivotgait.problem.Problem` that
+pivotgait's default SQP solves (same k, variables, bounds, limits, objective and
+initial guess):
+
+* :mod:`pivotgait.baselines.slsqp`: scipy's SLSQP on the Problem's own functions;
+* :mod:`pivotgait.baselines.ipopt`: IPOPT through CasADi, on the model rebuilt
+  as CasADi expressions (casadi is imported on first use).
+
+Each has ``solve(prob, z0) -> Solution``. :func:`plan_with` wraps either in the
+same k search as :func:`pivotgait.plan` (start at the rigorous lower bound of
+:func:`pivotgait.planner.k_bounds`, up to ``k_max`` = bound + 10; at each k the
+initial guesses ``line``, ``turn``, ``turn`` backwards in that order; accept the
+first solution whose plan passes :meth:`Plan.check`).
+
+Example::
+
+    from pivotgait.baselines import plan_with
+    plan = plan_with("ipopt", (1.0, 1.0, 0.0))
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from types import ModuleType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import Attempt, InfeasibleError, InputError
+from ..footsteps import wrap_angle
+from ..guess import initial_guess
+from ..model import inputs_from_chain, rollout
+from ..plan import GOAL_TOL, Plan, plan_energy
+from ..planner import DEFAULT_START, k_bounds, validate_start
+from ..problem import FinalStance, Objective, Problem, Solution, Turn
+from ..robot import Robot, get_robot
+
+FloatArray = NDArray[np.float64]
+SolveFn = Callable[[Problem, FloatArray], Solution]
+
+BASELINES = ("slsqp", "ipopt")
+GUESSES: tuple[tuple[str, bool], ...] = (("line", False), ("turn", False), ("turn", True))
+"""Initial guesses tried at each k, in order, as in :func:`pivotgait.plan`."""
+
+__all__ = ["BASELINES", "GUESSES", "get_solver", "heading_branch", "make_plan", "plan_with", "solve_k"]
+
+
+def get_solver(baseline: str | SolveFn) -> SolveFn:
+    """The ``solve(prob, z0)`` function of a baseline name (``"slsqp"``, ``"ipopt"``) or a callable."""
+    if callable(baseline):
+        return baseline
+    mod: ModuleType
+    if baseline == "slsqp":
+        from . import slsqp as mod
+    elif baseline == "ipopt":
+        from . import ipopt as mod
+    else:
+        raise InputError(f"baseline {baseline!r} is unknown; valid: {', '.join(BASELINES)}")
+    fn: SolveFn = mod.solve
+    return fn
+
+
+def heading_branch(theta0: float, theta_d: float, turn: Turn | None) -> float:
+    """The goal heading on the branch :func:`pivotgait.plan` uses [rad].
+
+    ``theta0 + wrap(theta_d - theta0)``, with a half turn taken clockwise (``-pi``)
+    when ``turn="cw"`` and counter-clockwise (``+pi``) when ``turn="ccw"``.
+    """
+    d = wrap_angle(theta_d - theta0)
+    if turn == "cw" and d >= math.pi - 1e-9:
+        d -= 2 * math.pi
+    if turn == "ccw" and d <= -math.pi + 1e-9:
+        d += 2 * math.pi
+    return theta0 + d
+
+
+def solve_k(
+    prob: Problem, solver: SolveFn, guesses: Sequence[tuple[str, bool]] = GUESSES
+) -> tuple[Solution | None, list[Solution]]:
+    """Solve one k from each initial guess in turn; stop at the first success.
+
+    Returns:
+        ``(the successful solution or None, every solution tried)``.
+    """
+    tried: list[Solution] = []
+    for shape, backward in guesses:
+        sol = solver(prob, initial_guess(prob, shape=shape, backward=backward))
+        tried.append(sol)
+        if sol.success:
+            return sol, tried
+    return None, tried
+
+
+def make_plan(prob: Problem, sol: Solution, goal: FloatArray, *, method: str, iterations: int) -> Plan:
+    """A :class:`Plan` from a solution (inputs, states, footsteps, energies, goal error)."""
+    p, lam, _ = prob.unpack(sol.z)
+    U = inputs_from_chain(prob.start, p, lam)
+    states = rollout(prob.start, U)
+    A, Ap, _, _ = plan_energy(prob.start, U, robot=prob.robot)
+    res = states[-1, :3] - goal
+    res[2] = wrap_angle(float(res[2]))
+    out = Plan(
+        robot=prob.robot,
+        start=prob.start.copy(),
+        goal=np.asarray(goal, dtype=float).copy(),
+        inputs=U,
+        states=states,
+        footsteps=prob.footsteps(sol.z),
+        goal_error=float(np.linalg.norm(res)),
+        energy_A=A,
+        energy_A_prime=Ap,
+        iterations=iterations,
+        time_ms=math.nan,
+        method=method,
+        options={"energy": prob.energy, "turn": prob.turn, "final_stance": prob.final_stance},
+    )
+    out.solution = sol
+    return out
+
+
+def plan_with(
+    baseline: str | SolveFn,
+    goal: Sequence[float],
+    *,
+    start: Sequence[float] | None = None,
+    robot: Robot | str | None = None,
+    energy: bool = True,
+    turn: Turn | None = None,
+    final_stance: FinalStance = "parallel",
+    k_max: int | None = None,
+    objective: Objective | None = None,
+    exclude_seconds: Callable[[], float] | None = None,
+) -> Plan:
+    """Plan with a baseline solver and the k search of :func:`pivotgait.plan`.
+
+    Args:
+        baseline: ``"slsqp"``, ``"ipopt"`` or a ``solve(prob, z0)`` callable.
+        goal: ``(x_d, y_d, theta_d)`` [m, m, rad].
+        start: ``(x, y, theta, l1, l2)``; None = (0, 0, 0, 0.19, 0.19).
+        robot: a :class:`Robot`, ``"hrp2"``, a TOML path, or None (HRP-2).
+        energy: include the energy term of V.
+        turn: commanded first-stage turn, ``"cw"``, ``"ccw"`` or None.
+        final_stance: ``"parallel"`` or ``"free"``.
+        k_max: largest k tried; None = lower bound + 10.
+        objective: weights of V; None = defaults.
+        exclude_seconds: a clock of time to leave out of ``Plan.time_ms`` [s] (for
+            IPOPT: ``lambda: ipopt.BUILD_SECONDS[0]``, the one-off solver builds).
+
+    Returns:
+        The first plan that passes :meth:`Plan.check`; ``time_ms`` is its wall time [ms].
+
+    Raises:
+        InfeasibleError: no such plan within ``k_max`` SoW.
+    """
+    t0 = time.perf_counter()
+    ex0 = exclude_seconds() if exclude_seconds else 0.0
+    solver = get_solver(baseline)
+    name = baseline if isinstance(baseline, str) else getattr(baseline, "__module__", "custom")
+    rob = get_robot(robot)
+    g = np.asarray(goal, dtype=float)
+    q0 = np.asarray(DEFAULT_START if start is None else start, dtype=float)
+    validate_start(q0, rob)
+    obj = objective or Objective()
+    g_branch = g.copy()
+    g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn)
+    l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
+    _, k_lb = k_bounds(q0, g_branch, rob, final_stance=final_stance, l_goal_m=l_goal)
+    k_hi = k_lb + 10 if k_max is None else int(k_max)
+    attempts = [Attempt(k, "certificate", math.nan, "below the reachability lower bound") for k in range(1, k_lb)]
+    iterations = 0
+    for k in range(k_lb, k_hi + 1):
+        prob = Problem(
+            robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=energy,
+            turn=turn, final_stance=final_stance,
+        )
+        sol, tried = solve_k(prob, solver)
+        iterations += sum(s.iterations for s in tried)
+        err = min(s.goal_error for s in tried)
+        if sol is None:
+            attempts.append(Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)"))
+            continue
+        result = make_plan(prob, sol, g, method=str(name), iterations=iterations)
+        problems = result.check()
+        if problems:
+            attempts.append(Attempt(k, "limit", err, "; ".join(str(v) for v in problems[:3])))
+            continue
+        attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
+        result.attempts = tuple(attempts)
+        ex = (exclude_seconds() if exclude_seconds else 0.0) - ex0
+        result.time_ms = (time.perf_counter() - t0 - ex) * 1e3
+        return result
+    raise InfeasibleError(
+        f"{name}: no plan within k_max = {k_hi} SoW (tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
+        tuple(attempts),
+    )

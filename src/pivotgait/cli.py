@@ -1,0 +1,221 @@
+"""Command line: ``pivotgait plan | demo | batch | walk``.
+
+Exit codes: 0 a plan (or the job) succeeded, 1 no feasible plan within k_max,
+2 bad input. Errors print one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from .errors import InfeasibleError, PivotgaitError
+
+EXIT_OK = 0
+EXIT_INFEASIBLE = 1
+EXIT_INPUT = 2
+EXIT_INTERNAL = 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite; valid: any finite number")
+    return v
+
+
+def _int_ge1(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} is below 1; valid: an integer >= 1")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _number(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+def _add_plan_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--start", nargs=5, type=_number, metavar=("X", "Y", "THETA", "L1", "L2"),
+                   help="initial state [m m rad m m] (default 0 0 0 0.19 0.19)")
+    p.add_argument("--robot", default="hrp2", help="built-in profile name (hrp2) or a TOML file")
+    p.add_argument("--method", choices=("sqp", "paper"), default="sqp",
+                   help="sqp: exact and fast (default); paper: Fig. 4 literally")
+    p.add_argument("--no-energy", action="store_true", help="do not optimise the energy A' (f_B only)")
+    p.add_argument("--turn", choices=("cw", "ccw"), help="commanded turning direction of the first stage")
+    p.add_argument("--final-stance", choices=("parallel", "free"), default="parallel")
+    p.add_argument("--k-max", type=_int_ge1, help="largest number of SoW to try")
+    p.add_argument("--max-distance", type=_positive, default=10.0,
+                   help="refuse goals farther than this from the start [m] (default 10)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``pivotgait``."""
+    parser = _Parser(prog="pivotgait", description="Footstep planning for biped humanoids (pivoting telescopic segment).")
+    parser.add_argument("--version", action="version", version="pivotgait 0.1.0")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("plan", help="plan footsteps to a goal (x y theta)")
+    p.add_argument("x", type=_number, help="goal x of the final left foot [m]")
+    p.add_argument("y", type=_number, help="goal y of the final left foot [m]")
+    p.add_argument("theta", type=_number, help="goal segment angle [rad] (robot faces theta + pi/2)")
+    _add_plan_options(p)
+    p.add_argument("--json", metavar="FILE", help="write the plan as JSON ('-' for stdout)")
+    p.add_argument("--plot", metavar="FILE.png", help="write a footprint plot")
+
+    d = sub.add_parser("demo", help="the paper's numerical study (Sec. IV): figures, tables, report")
+    d.add_argument("--out", default="pivotgait-demo", help="output folder (default pivotgait-demo/)")
+    d.add_argument("--quick", action="store_true", help="reduced study (fewer random goals, coarse grids)")
+
+    b = sub.add_parser("batch", help="plan many goals from a CSV into JSONL (resumable)")
+    b.add_argument("goals", help="CSV file with columns x,y,theta")
+    b.add_argument("--out", required=True, help="output JSONL file (one plan or error per line)")
+    b.add_argument("--workers", type=_int_ge1, default=1, help="local worker processes")
+    b.add_argument("--scheduler", help="Dask scheduler address (extra [dask])")
+    _add_plan_options(b)
+
+    w = sub.add_parser("walk", help="plan, then generate the walking pattern (CoM, ZMP, swing feet)")
+    w.add_argument("x", type=_number)
+    w.add_argument("y", type=_number)
+    w.add_argument("theta", type=_number)
+    w.add_argument("--out", required=True, help="output folder")
+    _add_plan_options(w)
+    return parser
+
+
+def _plan_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    from .robot import get_robot
+
+    return {
+        "start": args.start,
+        "robot": get_robot(args.robot),
+        "method": args.method,
+        "energy": not args.no_energy,
+        "turn": args.turn,
+        "final_stance": args.final_stance,
+        "k_max": args.k_max,
+        "max_distance_m": args.max_distance,
+    }
+
+
+def _print_plan(plan: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    t = Table(title=f"pivotgait plan: {plan.sow} SoW to ({plan.goal[0]:g}, {plan.goal[1]:g}, {plan.goal[2]:g})")
+    for col in ("#", "side", "x [m]", "y [m]", "yaw [rad]"):
+        t.add_column(col, justify="right")
+    for i, side, x, y, yaw in plan.summary_rows():
+        t.add_row(str(i), side, f"{x:.4f}", f"{y:.4f}", f"{yaw:.4f}")
+    con.print(t)
+    con.print(
+        f"goal error {plan.goal_error:.2e}  A = {plan.energy_A:.1f} N s  A' = {plan.energy_A_prime:.1f} N^2 s  "
+        f"iterations {plan.iterations}  time {plan.time_ms:.1f} ms  robot {plan.robot.name}  "
+        f"limits: {'ok' if not plan.check() else 'VIOLATED'}"
+    )
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .planner import plan
+
+    result = plan((args.x, args.y, args.theta), **_plan_kwargs(args))
+    if args.json:
+        text = json.dumps(result.to_dict(), indent=1)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            Path(args.json).write_text(text + "\n")
+    if args.json != "-":
+        _print_plan(result)
+    if args.plot:
+        from .plot import save_plan_plot
+
+        save_plan_plot(result, args.plot)
+    return EXIT_OK
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .study.demo import run_demo
+
+    run_demo(Path(args.out), quick=args.quick, progress=True)
+    return EXIT_OK
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import run_batch
+
+    kw = _plan_kwargs(args)
+    summary = run_batch(args.goals, args.out, workers=args.workers, scheduler=args.scheduler, progress=True, **kw)
+    print(summary, file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_walk(args: argparse.Namespace) -> int:
+    from .planner import plan
+    from .walk import walking_pattern, write_walk
+
+    result = plan((args.x, args.y, args.theta), **_plan_kwargs(args))
+    pattern = walking_pattern(result.footsteps, robot=result.robot)
+    write_walk(pattern, Path(args.out))
+    print(f"walk of {result.sow} SoW written to {args.out}", file=sys.stderr)
+    return EXIT_OK
+
+
+_COMMANDS = {"plan": _cmd_plan, "demo": _cmd_demo, "batch": _cmd_batch, "walk": _cmd_walk}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 infeasible, 2 bad input)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(argv) if argv is not None else None)
+    except SystemExit as exc:  # argparse: --help / --version (0) or a usage error (2)
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_INPUT
+    try:
+        return _COMMANDS[args.command](args)
+    except InfeasibleError as exc:
+        print(f"pivotgait: infeasible: {exc}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    except PivotgaitError as exc:
+        print(f"pivotgait: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except OSError as exc:
+        print(f"pivotgait: error: {exc.strerror or exc}: {getattr(exc, 'filename', '') or ''}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("pivotgait: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: say so in one line, never a traceback
+        print(f"pivotgait: internal error ({type(exc).__name__}): {exc}; please report it", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    entry()

@@ -1,0 +1,66 @@
+"""Sole clearance: the separating-axis gap is a lower bound of the true distance; gradients."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from conftest import rect_distance, _rect
+from pivotgait.footsteps import Footstep
+from pivotgait.limits import check_footsteps, sat_gap, sole_distance
+from pivotgait.robot import HRP2
+
+L, W = HRP2.sole_length_m, HRP2.sole_width_m
+
+
+@given(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
+def test_sat_gap_is_a_lower_bound_of_the_distance(dx, dy, y1, y2):
+    gap, _ = sat_gap(np.zeros((1, 2)), np.array([y1]), np.array([[dx, dy]]), np.array([y2]), half_length_m=L / 2, half_width_m=W / 2)
+    true = rect_distance(_rect(0, 0, y1, L, W), _rect(dx, dy, y2, L, W))
+    if gap[0] > 0:
+        assert gap[0] <= true + 1e-9
+    else:
+        assert true < 1e-9 or gap[0] <= 1e-9
+    ours = sole_distance(Footstep("left", 0, 0, y1), Footstep("right", dx, dy, y2), robot=HRP2)
+    assert (ours < 0) == (true == 0.0) or abs(ours - true) < 1e-9
+
+
+def test_sat_gap_exact_for_side_by_side_feet():
+    gap, _ = sat_gap(np.zeros((1, 2)), np.array([1.0]), np.array([[0.19 * math.cos(1 - math.pi / 2), 0.19 * math.sin(1 - math.pi / 2)]]), np.array([1.0]), half_length_m=L / 2, half_width_m=W / 2)
+    # exact up to the smoothing of |.|, which only ever under-estimates the gap (<= 0.12 m x 1e-4)
+    assert (0.19 - W) - 2e-5 < gap[0] <= (0.19 - W)
+
+
+def test_sat_gap_gradient():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        x = np.concatenate((rng.uniform(-0.1, 0.1, 2), rng.uniform(-1, 1, 1), rng.uniform(0.1, 0.3, 2) * rng.choice([-1, 1], 2), rng.uniform(-1, 1, 1)))
+        def f(v):
+            return sat_gap(v[None, 0:2], v[2:3], v[None, 3:5], v[5:6], half_length_m=L / 2, half_width_m=W / 2)
+        g0, gr = f(x)
+        eps = 1e-7
+        for i in range(6):
+            e = np.zeros(6)
+            e[i] = eps
+            num = (f(x + e)[0] - f(x - e)[0]) / (2 * eps)
+            # away from switching points of the max, the gradient is exact
+            if abs(num[0] - gr[0, i]) > 1e-5:
+                gp, gm = f(x + 10 * e)[1], f(x - 10 * e)[1]
+                assert not np.allclose(gp, gm)  # a switch of the active axis
+            else:
+                assert abs(num[0] - gr[0, i]) < 1e-5
+
+
+def test_check_footsteps_flags_overlap_and_sector():
+    a = Footstep("left", 0.0, 0.0, math.pi / 2)
+    b = Footstep("right", 0.19, 0.0, math.pi / 2)
+    assert check_footsteps([a, b], robot=HRP2) == []
+    c = Footstep("left", 0.19, 0.2, math.pi / 2)  # straight ahead of b: sector broken
+    kinds = {v.limit for v in check_footsteps([a, b, c], robot=HRP2)}
+    assert "sector" in kinds
+    d = Footstep("right", 0.05, 0.0, math.pi / 2)  # on top of a
+    kinds = {v.limit for v in check_footsteps([a, d], robot=HRP2)}
+    assert {"distance", "clearance"} <= kinds

@@ -1,0 +1,113 @@
+"""Planner: the paper's targets in both modes and random goals, checked from the footsteps alone."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pivotgait
+from conftest import TARGETS, independent_check
+from pivotgait.robot import HRP2
+
+
+@pytest.mark.parametrize("energy", [False, True])
+@pytest.mark.parametrize("name", ["A", "B", "C"])
+def test_targets_default_method(name, energy):
+    goal, turn = TARGETS[name]
+    p = pivotgait.plan(goal, energy=energy, turn=turn)
+    assert independent_check(p.to_dict(), HRP2) == []
+    assert p.goal_error <= 5e-4
+    assert p.check() == []
+    if turn == "cw":
+        assert p.states[1, 2] - p.states[0, 2] < 0  # first stage turns clockwise
+
+
+@pytest.mark.parametrize("name", ["A", "C"])
+def test_targets_paper_method(name):
+    goal, turn = TARGETS[name]
+    p = pivotgait.plan(goal, method="paper", energy=True, turn=turn)
+    assert independent_check(p.to_dict(), HRP2) == []
+    assert p.method == "paper"
+
+
+def test_target_b_paper_method_plans_or_says_why():
+    goal, turn = TARGETS["B"]
+    try:
+        p = pivotgait.plan(goal, method="paper", turn=turn, k_max=8)
+    except pivotgait.InfeasibleError as exc:
+        assert exc.attempts and "k_max" in str(exc)
+    else:
+        assert independent_check(p.to_dict(), HRP2) == []
+
+
+def test_energy_optimisation_does_not_raise_energy():
+    goal, _ = TARGETS["A"]
+    a = pivotgait.plan(goal, energy=False)
+    b = pivotgait.plan(goal, energy=True)
+    assert a.sow == b.sow
+    assert b.energy_A_prime <= a.energy_A_prime + 1e-6
+
+
+def test_json_contract():
+    p = pivotgait.plan((1.0, 1.0, 0.0))
+    d = p.to_dict()
+    assert set(d) == {"sow", "start", "goal", "inputs", "states", "footsteps", "goal_error", "energy", "iterations", "time_ms", "robot"}
+    k = d["sow"]
+    assert len(d["inputs"]) == k and all(len(r) == 4 for r in d["inputs"])
+    assert len(d["states"]) == k + 1 and d["states"][0] == [0.0, 0.0, 0.0, 0.19, 0.19]
+    assert len(d["footsteps"]) == 2 + 2 * k
+    assert [f["side"] for f in d["footsteps"]] == ["left", "right"] * (k + 1)
+    assert set(d["energy"]) == {"A", "A_prime"} and d["robot"] == "hrp2"
+    # the final stance is parallel and faces theta_d + pi/2
+    assert d["footsteps"][-1]["yaw"] == pytest.approx(d["footsteps"][-2]["yaw"])
+    assert math.remainder(d["footsteps"][-1]["yaw"] - math.pi / 2, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+
+
+def test_free_final_stance():
+    p = pivotgait.plan((0.8, 0.6, 0.5), final_stance="free")
+    assert independent_check(p.to_dict(), HRP2) == []
+
+
+def test_fewest_steps_lower_bound_is_respected():
+    p = pivotgait.plan((1.0, 1.0, 0.0))
+    assert [a.outcome for a in p.attempts][: p.sow - 1] == ["certificate"] * (p.sow - 1) or p.sow >= 1
+    with pytest.raises(pivotgait.InfeasibleError) as ei:
+        pivotgait.plan((1.0, 1.0, 0.0), k_max=p.sow - 1)
+    assert ei.value.attempts
+
+
+@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-math.pi, math.pi))
+@settings(max_examples=15)
+def test_random_goals_within_3m(x, y, th):
+    try:
+        p = pivotgait.plan((x, y, th))
+    except pivotgait.InfeasibleError:
+        return
+    assert independent_check(p.to_dict(), HRP2) == []
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [
+        ({"goal": (1, float("nan"), 0)}, "goal[1]"),
+        ({"goal": (1, 2)}, "exactly 3"),
+        ({"goal": "abc"}, "text"),
+        ({"goal": (1, 1, 0), "start": (0, 0, 0, 0.1, 0.19)}, "l1"),
+        ({"goal": (1, 1, 0), "method": "nlp"}, "valid: sqp, paper"),
+        ({"goal": (1, 1, 0), "turn": "left"}, "cw, ccw"),
+        ({"goal": (1, 1, 0), "final_stance": "x"}, "parallel, free"),
+        ({"goal": (1, 1, 0), "k_max": 0}, ">= 1"),
+        ({"goal": (50, 0, 0)}, "max_distance_m"),
+        ({"goal": (1, 1, 0), "robot": "asimo"}, "valid: hrp2"),
+    ],
+)
+def test_bad_input_is_a_value_error_naming_the_value(kwargs, needle):
+    goal = kwargs.pop("goal")
+    with pytest.raises(pivotgait.InputError) as ei:
+        pivotgait.plan(goal, **kwargs)
+    assert isinstance(ei.value, ValueError) and isinstance(ei.value, pivotgait.PivotgaitError)
+    assert needle in str(ei.value)

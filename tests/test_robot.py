@@ -1,0 +1,58 @@
+"""Robot profiles: the built-in HRP-2, TOML loading and validation."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pivotgait.errors import ProfileError
+from pivotgait.robot import HRP2, get_robot, load_robot, robot_from_dict
+
+
+def test_hrp2_values_and_derived():
+    assert (HRP2.l_min_m, HRP2.l_max_m) == (0.19, 0.27)
+    assert HRP2.pivot_max_rad == pytest.approx(2 * math.pi / 3)
+    assert HRP2.step_lx_m == pytest.approx(0.27 * math.sin(math.pi / 3))
+    assert HRP2.max_chord_m == pytest.approx(0.27 * math.sqrt(3))
+    assert HRP2.tc_s == pytest.approx(math.sqrt(0.8 / 9.81))
+    assert HRP2.yaw_turn_per_swing_rad == pytest.approx(math.pi / 3)
+
+
+def test_toml_round_trip(tmp_path):
+    import tomli_w
+
+    f = tmp_path / "r.toml"
+    f.write_text(tomli_w.dumps({"robot": HRP2.to_dict()}))
+    assert load_robot(f) == HRP2
+    assert get_robot(str(f)) == HRP2
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"mass_kg": -1.0}, "mass_kg"),
+        ({"l_min_m": 0.3}, "l_min_m"),
+        ({"yaw_rel_min_rad": 0.1}, "contain 0"),
+        ({"t_single_s": "fast"}, "must be a number"),
+        ({"sole_width_m": float("inf")}, "sole_width_m"),
+        ({"foo": 1.0}, "unknown field"),
+    ],
+)
+def test_bad_profiles(change, needle):
+    data = HRP2.to_dict() | change
+    with pytest.raises(ProfileError, match=needle):
+        robot_from_dict(data)
+
+
+def test_missing_field_and_bad_toml(tmp_path):
+    data = HRP2.to_dict()
+    del data["mass_kg"]
+    with pytest.raises(ProfileError, match="missing field"):
+        robot_from_dict(data)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("mass_kg = = 3")
+    with pytest.raises(ProfileError, match="not valid TOML"):
+        load_robot(bad)
+    with pytest.raises(ProfileError, match="cannot read"):
+        load_robot(tmp_path / "none.toml")
