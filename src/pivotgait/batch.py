@@ -1,0 +1,855 @@
+"""Batch planning: many goals on local worker processes or a Dask cluster, with resume.
+
+Two entry points:
+
+* :func:`plan_many` plans a list of goals and returns, in the same order, a
+  :class:`~pivotgait.plan.Plan` or the :class:`~pivotgait.errors.PivotgaitError`
+  of each goal. Nothing is raised for a single goal: an unreachable goal gives
+  its :class:`~pivotgait.errors.InfeasibleError`, a bad goal its
+  :class:`~pivotgait.errors.InputError`, and a goal whose worker process dies
+  (killed, out of memory, a crash in native code) a :class:`WorkerCrashError`; the
+  batch goes on with a fresh worker.
+* :func:`run_batch` reads goals from a CSV file and writes one JSON line per
+  goal (the plan contract of :meth:`Plan.to_dict` plus ``"index"``, or an error
+  line). Each line is written whole in one ``write`` and ``fsync``-ed, so an
+  interrupted run (Ctrl-C, a killed worker, a killed parent) leaves a file of
+  whole lines; running the same command again resumes, skipping the goals
+  already in the file, so that no goal is lost or planned twice.
+
+Local workers are processes started with the ``spawn`` method (safe with
+threads, the same on every platform). Each worker gets its own pipe and at most
+two goals at a time, so the parent always knows which goal a dead worker was
+planning. As with any ``spawn``-based pool, a script that calls
+:func:`plan_many` with ``workers > 1`` must guard its entry point with
+``if __name__ == "__main__":``.
+
+The Dask backend (``scheduler="tcp://host:port"`` or a ``distributed.Client``)
+needs the ``[dask]`` extra; it is imported only when asked for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import inspect
+import io
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+from .errors import InfeasibleError, InputError, PivotgaitError
+from .plan import Plan
+from .planner import plan as _default_plan
+from .robot import get_robot
+
+__all__ = [
+    "BatchSummary",
+    "Goal",
+    "WorkerCrashError",
+    "error_kind",
+    "plan_many",
+    "read_goals",
+    "run_batch",
+]
+
+PlanFn = Callable[..., Plan]
+Outcome = Plan | PivotgaitError
+
+START_COLUMNS = ("start_x", "start_y", "start_theta", "start_l1", "start_l2")
+"""Optional CSV columns of a per-goal start state [m, m, rad, m, m] (all five or none)."""
+
+GOAL_COLUMNS = ("x", "y", "theta")
+"""Required CSV columns of a goal [m, m, rad]."""
+
+_PREFETCH = 2  # goals queued per local worker (one planning, one waiting)
+
+
+class WorkerCrashError(PivotgaitError):
+    """The process planning a goal died, or the planner raised an unexpected exception.
+
+    Attributes:
+        detail: what happened, e.g. ``"worker process died (signal SIGKILL)"``.
+    """
+
+    def __init__(self, detail: str) -> None:
+        super().__init__(detail)
+        self.detail = detail
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (WorkerCrashError, (self.detail,))
+
+
+def error_kind(err: BaseException) -> str:
+    """The ``"kind"`` of an error line: ``"infeasible"``, ``"input"`` or ``"crash"``."""
+    if isinstance(err, InfeasibleError):
+        return "infeasible"
+    if isinstance(err, InputError):
+        return "input"
+    return "crash"
+
+
+@dataclass(frozen=True)
+class Goal:
+    """One goal of a batch.
+
+    Attributes:
+        goal: ``(x_d, y_d, theta_d)`` [m, m, rad].
+        start: ``(x, y, theta, l1, l2)`` [m, m, rad, m, m], or None for the batch's start.
+        id: an optional label copied into the output line.
+        error: a parse error of the CSV line; the goal is then not planned.
+        raw: the CSV fields as read (for error lines of unparseable rows).
+    """
+
+    goal: tuple[float, ...] | None
+    start: tuple[float, ...] | None = None
+    id: str | None = None
+    error: str | None = None
+    raw: tuple[str, ...] | None = None
+
+    def key(self) -> Any:
+        """The value written as ``"goal"`` and matched on resume (floats, or the raw text)."""
+        if self.goal is not None:
+            return [float(v) for v in self.goal]
+        return list(self.raw or ())
+
+
+# --------------------------------------------------------------------------------------
+# running one goal (in the parent, a local worker, or a Dask worker)
+
+
+def _run_one(goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> Outcome:
+    kw = dict(kwargs)
+    if start is not None:
+        kw["start"] = start
+    try:
+        return plan_fn(goal, **kw)
+    except PivotgaitError as exc:
+        return exc
+    except Exception as exc:  # a bug in the planner must not end the batch
+        return WorkerCrashError(f"{type(exc).__name__}: {exc}")
+
+
+def _for_transport(out: Outcome) -> Outcome:
+    """Drop what is heavy or may not pickle: the solver's internals and the traceback."""
+    if isinstance(out, Plan):
+        out.solution = None
+        return out
+    out.__traceback__ = None
+    out.__context__ = None
+    out.__cause__ = None
+    try:
+        import pickle
+
+        pickle.dumps(out)
+    except Exception:
+        return WorkerCrashError(f"{type(out).__name__}: {out}")
+    return out
+
+
+def _dask_task(goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> Outcome:
+    return _for_transport(_run_one(goal, start, plan_fn, kwargs))
+
+
+def _worker_main(conn: Connection, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> None:
+    """Loop of a local worker process: receive ``(pos, goal, start)``, send ``(pos, outcome)``."""
+    # Ctrl-C reaches the whole process group; the parent decides and ends the workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        if msg is None:
+            return
+        pos, goal, start = msg
+        out = _for_transport(_run_one(goal, start, plan_fn, kwargs))
+        try:
+            conn.send((pos, out))
+        except (BrokenPipeError, OSError):
+            return
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "worker process stopped answering"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"worker process died ({name}) while planning this goal"
+    return f"worker process exited with code {code} while planning this goal"
+
+
+class _Worker:
+    def __init__(self, ctx: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> None:
+        parent, child = ctx.Pipe(duplex=True)
+        self.conn: Connection = parent
+        self.proc = ctx.Process(
+            target=_worker_main, args=(child, plan_fn, dict(kwargs)), daemon=True
+        )
+        self.proc.start()
+        child.close()
+        self.queue: deque[int] = deque()
+
+    def send(self, pos: int, goal: Any, start: Any) -> None:
+        self.conn.send((pos, goal, start))
+        self.queue.append(pos)
+
+    def stop(self, *, force: bool) -> None:
+        if not force:
+            with contextlib.suppress(OSError):
+                self.conn.send(None)
+            self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join()
+        self.conn.close()
+
+
+def _iter_local(
+    tasks: Sequence[tuple[Any, Any]], workers: int, plan_fn: PlanFn, kwargs: Mapping[str, Any]
+) -> Iterator[tuple[int, Outcome]]:
+    ctx = mp.get_context("spawn")
+    pending: deque[int] = deque(range(len(tasks)))
+    pool: list[_Worker] = []
+    ok_exit = False
+    try:
+        pool = [_Worker(ctx, plan_fn, kwargs) for _ in range(min(workers, len(tasks)))]
+        remaining = len(tasks)
+        while remaining:
+            for w in pool:
+                while pending and len(w.queue) < _PREFETCH:
+                    pos = pending.popleft()
+                    try:
+                        w.send(pos, *tasks[pos])
+                    except OSError:  # died before we could send: found by its sentinel
+                        pending.appendleft(pos)
+                        break
+            by_conn = {w.conn: w for w in pool}
+            by_sentinel = {w.proc.sentinel: w for w in pool}
+            ready = wait([*by_conn, *by_sentinel])
+            dead: list[_Worker] = []
+            for obj in ready:
+                w = by_conn.get(obj)  # type: ignore[call-overload]
+                if w is not None:
+                    try:
+                        pos, out = w.conn.recv()
+                    except (EOFError, OSError):
+                        dead.append(w)
+                        continue
+                    w.queue.remove(pos)
+                    remaining -= 1
+                    yield pos, out
+                else:
+                    dead.append(by_sentinel[obj])
+            for w in dict.fromkeys(dead):
+                # results already sent before the death are still in the pipe
+                while w.queue:
+                    try:
+                        if not w.conn.poll():
+                            break
+                        pos, out = w.conn.recv()
+                    except (EOFError, OSError):
+                        break
+                    w.queue.remove(pos)
+                    remaining -= 1
+                    yield pos, out
+                w.proc.join(timeout=5)
+                code = w.proc.exitcode
+                if w.queue:
+                    # the first queued goal was being planned; the others go back in line
+                    crashed = w.queue.popleft()
+                    pending.extendleft(reversed(w.queue))
+                    w.queue.clear()
+                    remaining -= 1
+                    yield crashed, WorkerCrashError(_describe_exit(code))
+                w.stop(force=True)
+                pool.remove(w)
+                if remaining and len(pool) < workers:
+                    pool.append(_Worker(ctx, plan_fn, kwargs))
+        ok_exit = True
+    finally:
+        for w in pool:
+            w.stop(force=not ok_exit)
+
+
+def _dask_client(scheduler: Any) -> tuple[Any, bool]:
+    """``(client, created)`` for an address or an existing ``distributed.Client``."""
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(
+            "the Dask backend needs the [dask] extra: pip install 'pivotgait[dask]'"
+        ) from None
+    if isinstance(scheduler, distributed.Client):
+        return scheduler, False
+    if isinstance(scheduler, str) and scheduler.strip():
+        try:
+            return distributed.Client(scheduler, timeout="10s"), True
+        except Exception as exc:
+            raise InputError(
+                f"cannot connect to the Dask scheduler {scheduler!r}: {exc}; "
+                "valid: an address such as tcp://127.0.0.1:8786"
+            ) from None
+    raise InputError(
+        f"scheduler = {scheduler!r}; valid: a Dask scheduler address or a distributed.Client"
+    )
+
+
+def _iter_dask(
+    tasks: Sequence[tuple[Any, Any]], scheduler: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]
+) -> Iterator[tuple[int, Outcome]]:
+    import distributed
+
+    client, created = _dask_client(scheduler)
+    try:
+        kw_future = client.scatter(dict(kwargs), broadcast=True)
+        futures = [
+            client.submit(_dask_task, goal, start, plan_fn, kw_future, pure=False)
+            for goal, start in tasks
+        ]
+        where = {fut.key: pos for pos, fut in enumerate(futures)}
+        for fut in distributed.as_completed(futures):
+            pos = where[fut.key]
+            try:
+                out = fut.result()
+            except Exception as exc:  # KilledWorker and the like
+                out = WorkerCrashError(f"{type(exc).__name__}: {exc}")
+            futures[pos] = None
+            fut.release()
+            yield pos, out
+    finally:
+        if created:
+            client.close()
+
+
+def _iter_outcomes(
+    tasks: Sequence[tuple[Any, Any]],
+    *,
+    workers: int,
+    scheduler: Any,
+    plan_fn: PlanFn,
+    kwargs: Mapping[str, Any],
+) -> Iterator[tuple[int, Outcome]]:
+    if not tasks:
+        return iter(())
+    if scheduler is not None:
+        return _iter_dask(tasks, scheduler, plan_fn, kwargs)
+    if workers == 1:
+        return ((pos, _run_one(g, s, plan_fn, kwargs)) for pos, (g, s) in enumerate(tasks))
+    return _iter_local(tasks, workers, plan_fn, kwargs)
+
+
+# --------------------------------------------------------------------------------------
+# argument checks
+
+
+_PLAN_PARAMS = frozenset(inspect.signature(_default_plan).parameters) - {"goal"}
+
+
+def _check_workers(workers: Any) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers = {workers!r}; valid: an integer >= 1")
+    return workers
+
+
+def _check_plan_kwargs(plan_kwargs: dict[str, Any], plan_fn: PlanFn | None) -> dict[str, Any]:
+    kw = dict(plan_kwargs)
+    if plan_fn is None:
+        unknown = sorted(set(kw) - _PLAN_PARAMS)
+        if unknown:
+            raise InputError(
+                f"unknown planning option(s) {', '.join(unknown)}; "
+                f"valid: {', '.join(sorted(_PLAN_PARAMS))}"
+            )
+    # resolve the robot once (a TOML path is read here, not once per goal); errors surface now
+    if "robot" in kw:
+        kw["robot"] = get_robot(kw["robot"])
+    return kw
+
+
+def _normalise_goals(goals: Iterable[Any]) -> list[tuple[Any, Any]]:
+    if isinstance(goals, (str, bytes)):
+        raise InputError("goals must be a list of (x, y, theta) goals, got a text")
+    try:
+        items = list(goals)
+    except TypeError:
+        raise InputError(f"goals must be a list of (x, y, theta) goals, got {goals!r}") from None
+    out: list[tuple[Any, Any]] = []
+    for item in items:
+        if isinstance(item, Goal):
+            out.append((item.goal, item.start))
+        elif isinstance(item, Mapping):
+            out.append((item.get("goal"), item.get("start")))
+        else:
+            out.append((item, None))
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# progress
+
+
+class _Progress:
+    def __init__(self, total: int, *, enabled: bool, done: int = 0) -> None:
+        self.enabled = enabled and total > 0
+        self.counts = {"ok": 0, "infeasible": 0, "input": 0, "crash": 0}
+        self._p: Any = None
+        if self.enabled:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._p = Progress(
+                TextColumn("[bold]planning"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[counts]}"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=False,
+            )
+            self._task = self._p.add_task("plan", total=total, completed=done, counts=self._text())
+
+    def _text(self) -> str:
+        c = self.counts
+        return f"ok {c['ok']}  infeasible {c['infeasible']}  input {c['input']}  crash {c['crash']}"
+
+    def __enter__(self) -> _Progress:
+        if self._p is not None:
+            self._p.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._p is not None:
+            self._p.stop()
+
+    def advance(self, out: Outcome | str) -> None:
+        kind = out if isinstance(out, str) else ("ok" if isinstance(out, Plan) else error_kind(out))
+        self.counts[kind] += 1
+        if self._p is not None:
+            self._p.update(self._task, advance=1, counts=self._text())
+
+
+# --------------------------------------------------------------------------------------
+# plan_many
+
+
+def plan_many(
+    goals: Iterable[Any],
+    *,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: bool = False,
+    plan_fn: PlanFn | None = None,
+    **plan_kwargs: Any,
+) -> list[Outcome]:
+    """Plan many goals; return a plan or the error of each, in the order of ``goals``.
+
+    Args:
+        goals: goals ``(x_d, y_d, theta_d)`` [m, m, rad]; an item may also be a
+            :class:`Goal` or a mapping ``{"goal": ..., "start": ...}`` to give its own
+            start state ``(x, y, theta, l1, l2)``.
+        workers: local worker processes (``spawn``); 1 plans in this process.
+        scheduler: a Dask scheduler address or a ``distributed.Client``; None = local.
+            Needs the ``[dask]`` extra. ``workers`` is then ignored.
+        progress: show a progress bar on stderr.
+        plan_fn: the planning function, default :func:`pivotgait.plan`; it must be
+            importable by name (a module-level function) when ``workers > 1``.
+        **plan_kwargs: options of :func:`pivotgait.plan` for every goal (``robot``,
+            ``method``, ``energy``, ``start``, ``k_max``, ...).
+
+    Returns:
+        One item per goal: a :class:`Plan` (that passed its own check), or an
+        :class:`InfeasibleError`, :class:`InputError` or :class:`WorkerCrashError`.
+        Plans planned in worker processes carry no ``solution``.
+
+    Raises:
+        InputError: ``workers``, ``scheduler`` or an option is invalid for the whole batch.
+    """
+    n_workers = _check_workers(workers)
+    kw = _check_plan_kwargs(plan_kwargs, plan_fn)
+    fn = plan_fn or _default_plan
+    tasks = _normalise_goals(goals)
+    results: list[Outcome | None] = [None] * len(tasks)
+    with _Progress(len(tasks), enabled=progress) as bar:
+        it = _iter_outcomes(tasks, workers=n_workers, scheduler=scheduler, plan_fn=fn, kwargs=kw)
+        for pos, out in it:
+            results[pos] = out
+            bar.advance(out)
+    missing = [i for i, r in enumerate(results) if r is None]
+    if missing:  # pragma: no cover - every backend yields each position once
+        raise RuntimeError(f"internal error: no result for goals {missing[:5]}")
+    return [r for r in results if r is not None]
+
+
+# --------------------------------------------------------------------------------------
+# CSV in, JSONL out
+
+
+def _parse_number(text: str, column: str, line: int) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"line {line}: {column} = {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"line {line}: {column} = {text!r} is not finite; valid: a finite number")
+    return v
+
+
+def read_goals(path: str | os.PathLike[str]) -> list[Goal]:
+    """Read the goals of a CSV file.
+
+    The first row is a header naming the columns ``x, y, theta`` [m, m, rad] and
+    optionally ``id`` and the five start columns ``start_x, start_y, start_theta,
+    start_l1, start_l2`` (all or none). A file without a header (a first row of
+    three numbers) is read as ``x, y, theta``. Blank lines and lines starting with
+    ``#`` are skipped. A malformed row does not stop the batch: its
+    :class:`Goal` carries the error, which becomes the row's error line.
+
+    Raises:
+        InputError: the file cannot be read, or the header is wrong.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read goals file {str(p)!r}: {exc}") from None
+    rows = [
+        (n, row)
+        for n, row in enumerate(csv.reader(io.StringIO(text)), start=1)
+        if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")
+    ]
+    if not rows:
+        return []
+    first = [c.strip() for c in rows[0][1]]
+    header_given = True
+    try:
+        [float(c) for c in first]
+        header_given = False
+    except ValueError:
+        pass
+    if header_given:
+        cols = [c.lower() for c in first]
+        rows = rows[1:]
+    else:
+        cols = list(GOAL_COLUMNS)
+    valid = set(GOAL_COLUMNS) | set(START_COLUMNS) | {"id"}
+    unknown = [c for c in cols if c not in valid]
+    if unknown:
+        raise InputError(
+            f"goals file {str(p)!r}: unknown column(s) {', '.join(map(repr, unknown))}; "
+            f"valid: x, y, theta, id, {', '.join(START_COLUMNS)}"
+        )
+    missing = [c for c in GOAL_COLUMNS if c not in cols]
+    if missing:
+        raise InputError(
+            f"goals file {str(p)!r}: missing column(s) {', '.join(missing)} in the header"
+        )
+    if len(set(cols)) != len(cols):
+        raise InputError(f"goals file {str(p)!r}: a column is named twice in the header {cols}")
+    starts_given = [c for c in START_COLUMNS if c in cols]
+    if starts_given and len(starts_given) != len(START_COLUMNS):
+        raise InputError(
+            f"goals file {str(p)!r}: start columns must be all of "
+            f"{', '.join(START_COLUMNS)} or none"
+        )
+    out: list[Goal] = []
+    for line, row in rows:
+        fields_ = [c.strip() for c in row]
+        raw = tuple(fields_)
+        if len(fields_) != len(cols):
+            msg = f"line {line}: {len(fields_)} fields, expected {len(cols)} ({', '.join(cols)})"
+            out.append(Goal(None, raw=raw, error=msg))
+            continue
+        rec = dict(zip(cols, fields_, strict=True))
+        ident = rec.get("id")
+        try:
+            goal = tuple(_parse_number(rec[c], c, line) for c in GOAL_COLUMNS)
+            start = None
+            if starts_given and any(rec[c] != "" for c in START_COLUMNS):
+                start = tuple(_parse_number(rec[c], c, line) for c in START_COLUMNS)
+        except ValueError as exc:
+            out.append(Goal(None, id=ident, raw=raw, error=str(exc)))
+            continue
+        out.append(Goal(goal, start=start, id=ident, raw=raw))
+    return out
+
+
+@dataclass
+class BatchSummary:
+    """What :func:`run_batch` did.
+
+    Attributes:
+        out_path: the JSONL file written.
+        total: goals in the CSV file.
+        skipped: goals already in the file from an earlier run (resumed).
+        planned: plans written in this run.
+        infeasible: ``"infeasible"`` error lines written in this run.
+        input_errors: ``"input"`` error lines written in this run (bad rows or goals).
+        crashed: ``"crash"`` error lines written in this run.
+        retried: ``"crash"`` lines of an earlier run removed to plan those goals again.
+        elapsed_s: wall time of this run [s].
+    """
+
+    out_path: Path
+    total: int = 0
+    skipped: int = 0
+    planned: int = 0
+    infeasible: int = 0
+    input_errors: int = 0
+    crashed: int = 0
+    retried: int = 0
+    elapsed_s: float = 0.0
+    counts_in_file: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """A CLI exit code: 0 when every goal in the file has a plan, 1 when some
+        are infeasible or crashed, 2 when some rows are bad input."""
+        c = self.counts_in_file
+        if c.get("input", 0):
+            return 2
+        if c.get("infeasible", 0) or c.get("crash", 0):
+            return 1
+        return 0
+
+    def line(self) -> str:
+        """A one-line human summary."""
+        return (
+            f"{self.total} goals: {self.skipped} already done, {self.planned} planned, "
+            f"{self.infeasible} infeasible, {self.input_errors} bad input, {self.crashed} crashed "
+            f"in {self.elapsed_s:.1f} s -> {self.out_path}"
+        )
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def result_line(index: int, goal: Goal, out: Outcome | None) -> dict[str, Any]:
+    """The JSON object of one output line.
+
+    A plan gives ``{"index", ["id"], **Plan.to_dict()}``; an error
+    ``{"index", ["id"], "goal", ["start"], "error", "kind", ["closest_goal_error"]}``.
+    ``out`` None means the goal's own parse error.
+    """
+    head: dict[str, Any] = {"index": index}
+    if goal.id is not None:
+        head["id"] = goal.id
+    if isinstance(out, Plan):
+        return {**head, **out.to_dict()}
+    head["goal"] = goal.key()
+    if goal.start is not None:
+        head["start"] = [float(v) for v in goal.start]
+    if out is None:
+        head["error"] = goal.error or "bad goal"
+        head["kind"] = "input"
+        return head
+    head["error"] = str(out)
+    head["kind"] = error_kind(out)
+    if isinstance(out, InfeasibleError):
+        head["closest_goal_error"] = _finite_or_none(out.closest_goal_error)
+    return head
+
+
+def _line_kind(obj: Mapping[str, Any]) -> str:
+    return str(obj["kind"]) if "error" in obj else "ok"
+
+
+def _scan_existing(path: Path) -> tuple[list[dict[str, Any]], int]:
+    """Whole JSON lines already in ``path`` and the byte length they take.
+
+    A last line without its newline (a write cut short) is not counted, so it
+    can be cut off before appending.
+    """
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return [], 0
+    except OSError as exc:
+        raise InputError(f"cannot read the output file {str(path)!r}: {exc}") from None
+    objs: list[dict[str, Any]] = []
+    good = 0
+    pos = 0
+    lineno = 0
+    while pos < len(data):
+        nl = data.find(b"\n", pos)
+        if nl < 0:
+            break  # a partial last line
+        lineno += 1
+        chunk = data[pos:nl]
+        pos = nl + 1
+        if chunk.strip():
+            try:
+                obj = json.loads(chunk)
+            except ValueError:
+                obj = None
+            if not isinstance(obj, dict) or not isinstance(obj.get("index"), int):
+                raise InputError(
+                    f"output file {str(path)!r} line {lineno} is not a pivotgait result line; "
+                    "give a new --out file or remove it"
+                )
+            objs.append(obj)
+        good = pos
+    return objs, good
+
+
+def _write_line(fd: int, obj: Mapping[str, Any], *, sync: bool) -> None:
+    data = (json.dumps(obj, allow_nan=False, separators=(",", ":")) + "\n").encode()
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+    if sync:
+        os.fsync(fd)
+
+
+def _rewrite_without(path: Path, keep: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        for obj in keep:
+            _write_line(fd, obj, sync=False)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, path)
+
+
+def run_batch(
+    goals_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    *,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: bool = True,
+    retry_crashed: bool = True,
+    fsync: bool = True,
+    plan_fn: PlanFn | None = None,
+    **plan_kwargs: Any,
+) -> BatchSummary:
+    """Plan every goal of a CSV file into a JSONL file, resuming an interrupted run.
+
+    Each goal gets exactly one line, in the order of the CSV file: its plan
+    (:meth:`Plan.to_dict` plus ``"index"``, the 0-based data row, and ``"id"`` when
+    the file has that column), or ``{"index", "goal", "error", "kind"}`` with
+    ``kind`` ``"infeasible"``, ``"input"`` or ``"crash"``. Lines already in
+    ``out_path`` whose ``index`` and ``goal`` match the CSV are kept and skipped;
+    with ``retry_crashed`` the ``"crash"`` lines of an earlier run are removed
+    (the file is rewritten atomically) and their goals planned again.
+
+    Args:
+        goals_path: the CSV file of goals (see :func:`read_goals`).
+        out_path: the JSONL file; created, or appended to when resuming.
+        workers: local worker processes (see :func:`plan_many`).
+        scheduler: a Dask scheduler address or a ``distributed.Client``.
+        progress: show a progress bar on stderr.
+        retry_crashed: plan again the goals whose earlier line is a crash.
+        fsync: ``fsync`` after every line (an interrupted run keeps every line written).
+        plan_fn: the planning function, default :func:`pivotgait.plan`.
+        **plan_kwargs: options of :func:`pivotgait.plan` for every goal.
+
+    Returns:
+        A :class:`BatchSummary`.
+
+    Raises:
+        InputError: the goals file cannot be read or has a bad header, the output
+            file holds lines of a different goals file, or an option is invalid.
+    """
+    t0 = time.perf_counter()
+    n_workers = _check_workers(workers)
+    kw = _check_plan_kwargs(plan_kwargs, plan_fn)
+    fn = plan_fn or _default_plan
+    goals = read_goals(goals_path)
+    out = Path(out_path)
+    summary = BatchSummary(out_path=out, total=len(goals))
+    existing, good_bytes = _scan_existing(out)
+    done: dict[int, dict[str, Any]] = {}
+    for obj in existing:
+        i = obj["index"]
+        if i >= len(goals) or obj.get("goal") != goals[i].key():
+            raise InputError(
+                f"output file {str(out)!r} holds a result for goal index {i} = "
+                f"{obj.get('goal')!r}, "
+                f"which is not that row of {str(goals_path)!r}; give a new --out file or remove it"
+            )
+        done.setdefault(i, obj)
+    if retry_crashed:
+        crashed = [i for i, obj in done.items() if _line_kind(obj) == "crash"]
+        if crashed:
+            for i in crashed:
+                del done[i]
+            summary.retried = len(crashed)
+            _rewrite_without(out, [o for o in existing if _line_kind(o) != "crash"])
+            good_bytes = out.stat().st_size
+    summary.skipped = len(done)
+    todo = [i for i in range(len(goals)) if i not in done]
+    bad = {i for i in todo if goals[i].error is not None}
+    plan_idx = [i for i in todo if i not in bad]
+    tasks = [(goals[i].goal, goals[i].start) for i in plan_idx]
+    out.parent.mkdir(parents=True, exist_ok=True) if str(out.parent) else None
+    fd = os.open(out, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        if good_bytes < os.fstat(fd).st_size:
+            os.ftruncate(fd, good_bytes)  # drop a partial last line of an interrupted run
+        counts = {"ok": 0, "infeasible": 0, "input": 0, "crash": 0}
+        for obj in done.values():
+            counts[_line_kind(obj)] += 1
+
+        attr = {
+            "ok": "planned", "infeasible": "infeasible", "input": "input_errors", "crash": "crashed"
+        }
+
+        def emit(index: int, o: Outcome | None) -> None:
+            line = result_line(index, goals[index], o)
+            _write_line(fd, line, sync=fsync)
+            kind = _line_kind(line)
+            counts[kind] += 1
+            setattr(summary, attr[kind], getattr(summary, attr[kind]) + 1)
+
+        with _Progress(len(goals), enabled=progress, done=len(done)) as bar:
+            # rows that cannot be parsed are written at once, in order with the rest
+            ready: dict[int, Outcome | None] = {i: None for i in bad}
+            order = deque(todo)
+
+            def flush() -> None:
+                while order and order[0] in ready:
+                    i = order.popleft()
+                    o = ready.pop(i)
+                    emit(i, o)
+                    bar.advance(o if o is not None else "input")
+
+            flush()
+            it = _iter_outcomes(
+                tasks, workers=n_workers, scheduler=scheduler, plan_fn=fn, kwargs=kw
+            )
+            for pos, o in it:
+                ready[plan_idx[pos]] = o
+                flush()
+            flush()
+        summary.counts_in_file = counts
+    finally:
+        os.close(fd)
+    summary.elapsed_s = time.perf_counter() - t0
+    return summary
