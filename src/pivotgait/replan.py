@@ -1,0 +1,401 @@
+"""Online replanning: from a stance reached during a walk to a new goal, warm-started.
+
+The paper plans in every 0.1 s double-support phase. :func:`replan` takes the
+current :class:`~pivotgait.plan.Plan`, the number of SoW already walked and a
+new goal, and plans from the stance the robot stands on. That stance keeps its
+feet exactly: the positions and the *yaws* of footsteps ``2t`` and ``2t + 1`` of
+the current plan, which need not be parallel in the middle of a walk. (The
+plain :func:`pivotgait.plan` would put the start feet parallel, perpendicular
+to their segment, i.e. move the feet the robot stands on.)
+
+How it is fast. The rest of the current plan, from stance ``t`` on, is a
+decision vector ``z = (p, lam, delta)`` that already meets every limit and
+reaches the old goal; when the goal moves a little, the SQP solver of
+:mod:`pivotgait.solvers.sqp` needs a few Newton steps from it to reach the new
+goal. So replanning tries first the remaining number of SoW, warm-started, and
+only when that fails one more SoW (the remainder plus a step in place), then
+cold guesses, up to ``k_max``. With ``fewest=True`` it searches from the
+reachability lower bound upward, as :func:`pivotgait.plan` does, so that no
+plan with fewer SoW is skipped (slower: the smaller k must be proven infeasible).
+
+Every result is built and checked like the planner's own: the solver's solution
+must meet every limit, and the :class:`Plan` must pass :meth:`Plan.check`
+(from its footsteps) before it is returned; a warm start never bypasses that.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import Attempt, InfeasibleError, InputError
+from .footsteps import wrap_angle
+from .guess import initial_guess
+from .model import chain_from_inputs
+from .plan import GOAL_TOL, Plan
+from .planner import FINAL_STANCES, METHODS, TURNS, _heading_delta, _make_plan, _numbers, k_bounds
+from .problem import FinalStance, Objective, Problem, Solution, Turn
+from .solvers import paper as paper_solver
+from .solvers import sqp as sqp_solver
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["StanceProblem", "goal_correction", "replan", "warm_start"]
+
+
+class StanceProblem(Problem):
+    """A :class:`Problem` whose initial feet keep given yaws instead of standing parallel.
+
+    The planner's problem puts both initial feet at ``pi/2 + theta0``. Here the
+    initial left and right feet have the yaws ``pi/2 + theta0 + offset`` of the
+    stance the robot stands on. Only the first swing's landing sector and
+    relative yaw depend on the initial right foot's yaw (the first four linear
+    rows, for footstep 2); their bounds are shifted by its offset. The initial
+    pair itself is fixed, so its clearance is not a constraint.
+
+    Args:
+        yaw_offsets_rad: ``(left, right)`` yaw of the initial feet minus
+            ``pi/2 + theta0`` [rad], each in ``(-pi, pi]``.
+        **kwargs: the arguments of :class:`Problem`.
+    """
+
+    def __init__(self, *, yaw_offsets_rad: tuple[float, float] = (0.0, 0.0), **kwargs: Any) -> None:
+        self.yaw_offsets_rad = (float(yaw_offsets_rad[0]), float(yaw_offsets_rad[1]))
+        super().__init__(**kwargs)
+
+    def _build_linear(self) -> None:
+        super()._build_linear()
+        c0, c1 = self.yaw_offsets_rad
+        self._yaw_const = np.zeros(self.n_feet)
+        self._yaw_const[0], self._yaw_const[1] = c0, c1
+        # rows of footstep 2 (built first): sector +, sector -, relative yaw +, relative yaw -.
+        # sector value = sigma_1 + pi/2 - yaw_1 = a z - c1; relative yaw = yaw_2 - yaw_1 = a z - c1.
+        b = self.b_lin.copy()
+        b[0] += c1
+        b[1] -= c1
+        b[2] += c1
+        b[3] -= c1
+        self.b_lin = b
+
+    def yaws(self, z: FloatArray) -> FloatArray:
+        """World toe heading of every footstep [rad], shape (2k + 2,)."""
+        return math.pi / 2 + self.start[2] + self.Ly @ z + self._yaw_const
+
+
+def _validate_plan(plan: Any) -> Plan:
+    if not isinstance(plan, Plan):
+        raise InputError(f"plan must be a pivotgait Plan, got {type(plan).__name__}")
+    return plan
+
+
+def _stance_index(stance_index: Any, plan: Plan) -> int:
+    if (
+        isinstance(stance_index, bool)
+        or not isinstance(stance_index, (int, np.integer))
+        or not 0 <= int(stance_index) <= plan.sow
+    ):
+        raise InputError(
+            f"stance_index = {stance_index!r}; valid: an integer 0 <= stance_index <= {plan.sow} "
+            "(the number of SoW already walked)"
+        )
+    return int(stance_index)
+
+
+def warm_start(plan: Plan, stance_index: int, prob: Problem) -> FloatArray | None:
+    """The rest of ``plan`` after ``stance_index`` SoW as a decision vector of ``prob``.
+
+    With ``r`` SoW left: ``prob.k == r`` gives the remainder itself; ``prob.k > r``
+    appends steps in place (zero pivots, the last lengths), which keep every limit;
+    a smaller ``prob.k`` (or nothing left) gives None.
+
+    Returns:
+        ``z`` clipped into ``prob``'s bounds, or None.
+    """
+    t = stance_index
+    rest = plan.sow - t
+    if rest < 1 or prob.k < rest:
+        return None
+    p_all, lam_all = chain_from_inputs(plan.start, plan.inputs)
+    p = np.asarray(p_all[2 * t :], dtype=float)
+    lam = np.asarray(lam_all[2 * t :], dtype=float)
+    extra = prob.k - rest
+    if extra:
+        p = np.concatenate((p, np.zeros(2 * extra)))
+        lam = np.concatenate((lam, np.full(2 * extra, lam[-1])))
+    z = np.zeros(prob.n)
+    z[: prob.n_p] = p
+    z[prob.n_p : prob.n_p + prob.n_lam] = lam
+    # foot-angle adjustments: the current plan's yaws minus the bisector rule
+    base = prob.yaws(z)
+    yaw_plan = [f.yaw for f in plan.footsteps[2 * t :]]
+    yaw_plan += [yaw_plan[-1]] * (prob.n_feet - len(yaw_plan))
+    off = prob.n_p + prob.n_lam
+    for i, m in enumerate(prob.adjustable):
+        z[off + i] = wrap_angle(yaw_plan[m] - base[m])
+    return np.clip(z, prob.lb, prob.ub)
+
+
+def goal_correction(
+    prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_tol: float = 1e-9
+) -> Solution:
+    """Move a feasible warm start to the new goal with the smallest change (Gauss-Newton).
+
+    Each iteration solves ``min |d|_W  s.t.  J_goal d = -e`` with the limits that are
+    active (bounds, linear rows, sole clearances within 1e-6 of their bound) kept
+    active, and adds every limit a step would break to that set. ``W`` is the
+    metric of Eq. 27 (pivots in rad, lengths in ``length_scale_m``). This is the
+    ``J^+ K_p e`` part of Fig. 4 with the limits held, without the null-space term:
+    the rest of the current plan's shape is kept as much as the new goal allows.
+
+    Args:
+        prob: the problem at a fixed k.
+        z0: a warm start (the rest of the current plan).
+        max_iter: iteration cap.
+        goal_tol: goal residual at which the goal counts as reached [m, rad].
+
+    Returns:
+        A :class:`Solution`; ``success`` only when the goal is reached and every limit
+        holds (the same test as the SQP solver's).
+    """
+    o = prob.objective
+    a, b = prob.n_p, prob.n_p + prob.n_lam
+    w = np.ones(prob.n)
+    w[a:b] = 1.0 / o.length_scale_m**2
+    w[b:] = max(o.w_delta, 1e-3) / max(o.w_B, 1e-3)
+    winv = 1.0 / w
+    z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
+    clr = prob.robot.clearance_m
+    tol = 1e-7
+    fixed = (z <= prob.lb + tol) | (z >= prob.ub - tol)
+    lin_act = (prob.A_lin @ z - prob.b_lin) > -tol
+    clr_act = np.zeros(2 * prob.k, dtype=bool)
+    it = 0
+    prev = math.inf
+    while it < max_iter:
+        it += 1
+        ch = prob.chain(z)
+        r, J = prob.goal_residual(z, ch)
+        res = float(np.linalg.norm(r))
+        if it > 2 and res > 0.25 * prev:
+            break  # no quadratic convergence: the active limits block the goal
+        prev = res
+        gap, Jg = prob.clearance(z, ch)
+        clr_act |= gap - clr < 1e-6
+        lin_res = prob.b_lin - prob.A_lin @ z
+        lin_act |= lin_res < tol
+        if res < goal_tol and not np.any(gap < clr - 1e-12) and np.all(
+            lin_res > -1e-12
+        ):
+            break
+        C = np.vstack((J, prob.A_lin[lin_act], Jg[clr_act]))
+        e = np.concatenate((-r, lin_res[lin_act], (clr - gap)[clr_act] + 1e-9))
+        free = ~fixed
+        Cf = C[:, free]
+        Mi = winv[free]
+        S = (Cf * Mi) @ Cf.T
+        y = np.linalg.lstsq(S, e, rcond=None)[0]
+        z = z.copy()
+        z[free] += Mi * (Cf.T @ y)
+        hit = (z < prob.lb) | (z > prob.ub)
+        z = np.clip(z, prob.lb, prob.ub)
+        fixed |= hit
+    viol = prob.violations(z)
+    ok = viol["goal"] <= max(goal_tol, 1e-7) and max(
+        viol["clearance"], viol["linear"], viol["bounds"]
+    ) <= 1e-8
+    return Solution(
+        problem=prob,
+        z=z,
+        success=ok,
+        status="solved" if ok else "infeasible",
+        iterations=it,
+        goal_error=viol["goal"],
+        objective=prob.objective_only(z),
+    )
+
+
+def _solve(prob: Problem, method: str, z0: FloatArray) -> Solution:
+    if method == "paper":
+        return paper_solver.solve(prob, z0)
+    return sqp_solver.solve(prob, z0)
+
+
+def replan(
+    plan: Plan,
+    stance_index: int,
+    goal: Sequence[float],
+    *,
+    method: str | None = None,
+    energy: bool | None = None,
+    turn: str | None = None,
+    final_stance: str | None = None,
+    k_max: int | None = None,
+    objective: Objective | None = None,
+    max_distance_m: float = 10.0,
+    forward: bool | None = None,
+    fewest: bool = False,
+    optimise: bool = False,
+) -> Plan:
+    """Plan from the stance reached after ``stance_index`` SoW of ``plan`` to a new goal.
+
+    Args:
+        plan: the plan being walked.
+        stance_index: SoW already walked, ``0 <= t <= plan.sow``; the robot stands on
+            footsteps ``2t`` (left) and ``2t + 1`` (right), state ``plan.states[t]``.
+        goal: the new ``(x_d, y_d, theta_d)`` [m, m, rad].
+        method: ``"sqp"`` (default) or ``"paper"``; None = the plan's method.
+        energy: optimise the energy; None = as in ``plan``.
+        turn: commanded turning direction of the new plan's first stage (default none).
+        final_stance: ``"parallel"`` or ``"free"``; None = as in ``plan``.
+        k_max: largest number of SoW of the new plan; None = the search's first k + 10.
+        objective: weights of V; None = :class:`Objective` defaults.
+        max_distance_m: goals farther than this from the stance are refused [m].
+        forward: forbid backward swings after the first stage; None = as in ``plan``.
+        fewest: search k from the reachability lower bound (the fewest SoW), instead
+            of from the remaining number of SoW.
+        optimise: re-optimise V (energy, desired inputs) with the full SQP solver from
+            the warm start; False (default) first tries :func:`goal_correction`, the
+            smallest change of the remaining plan that reaches the new goal within the
+            limits, and falls back to the SQP solver when it fails.
+
+    Returns:
+        A :class:`Plan` from ``plan.states[t]`` whose first two footsteps are the
+        stance's feet (positions and yaws), which passed :meth:`Plan.check`.
+
+    Raises:
+        InputError: a bad argument.
+        InfeasibleError: no plan within ``k_max`` SoW.
+    """
+    t0 = time.perf_counter()
+    plan = _validate_plan(plan)
+    t = _stance_index(stance_index, plan)
+    g = _numbers("goal", goal, 3)
+    rob = plan.robot
+    opts = plan.options or {}
+    meth = method if method is not None else (plan.method if plan.method in METHODS else "sqp")
+    if meth not in METHODS:
+        raise InputError(f"method {method!r} is unknown; valid: {', '.join(METHODS)}")
+    if turn is not None and turn not in TURNS:
+        raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
+    fs_name = str(opts.get("final_stance", "parallel")) if final_stance is None else final_stance
+    if fs_name not in FINAL_STANCES:
+        raise InputError(
+            f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}"
+        )
+    en = bool(opts.get("energy", True)) if energy is None else energy
+    if not isinstance(en, (bool, np.bool_)):
+        raise InputError(f"energy must be True or False, got {energy!r}")
+    if isinstance(max_distance_m, bool) or not isinstance(max_distance_m, (int, float)) or not (
+        math.isfinite(max_distance_m) and max_distance_m > 0
+    ):
+        raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
+    fwd = bool(opts.get("forward", False)) if forward is None else bool(forward)
+    q0 = np.asarray(plan.states[t], dtype=float).copy()
+    left, right = plan.footsteps[2 * t], plan.footsteps[2 * t + 1]
+    base = math.pi / 2 + q0[2]
+    offsets = (wrap_angle(left.yaw - base), wrap_angle(right.yaw - base))
+    dist = math.hypot(g[0] - q0[0], g[1] - q0[1])
+    if dist > max_distance_m:
+        raise InputError(
+            f"goal is {dist:.3f} m from the stance; valid: <= max_distance_m = {max_distance_m:g} m"
+        )
+    obj = objective or Objective()
+    turn_t: Turn | None = turn  # type: ignore[assignment]
+    stance: FinalStance = fs_name  # type: ignore[assignment]
+    g_branch = g.copy()
+    g_branch[2] = q0[2] + _heading_delta(q0[2], g[2], turn_t)
+    l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
+    k_eq5, k_lb = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
+    if offsets != (0.0, 0.0):
+        # k_bounds assumes parallel start feet; keep a bound that holds for any start yaws
+        k_dist = max(1, math.ceil(dist / rob.max_chord_m - 1e-12))
+        k_yaw = 1
+        if stance == "parallel":
+            turn_need = max(abs(g_branch[2] - q0[2] - c) for c in offsets)
+            k_yaw = max(1, math.ceil(turn_need / rob.yaw_turn_per_swing_rad - 1e-9))
+        k_lb = max(k_dist, k_yaw)
+    rest = plan.sow - t
+    k_first = k_lb if (fewest or rest < 1) else max(k_lb, rest)
+    if k_max is None:
+        k_hi = k_first + 10
+    else:
+        if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
+            raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
+        k_hi = int(k_max)
+        k_first = min(k_first, k_hi) if k_lb <= k_hi else k_first
+    attempts: list[Attempt] = [
+        Attempt(k, "certificate", math.nan, "below the reachability lower bound")
+        for k in range(1, min(k_lb, k_hi + 1))
+    ]
+    if k_lb > k_hi:
+        raise InfeasibleError(
+            f"no plan within k_max = {k_hi} SoW: the goal needs at least {k_lb} SoW "
+            f"from stance {t}",
+            tuple(attempts),
+        )
+    iterations = 0
+    best_err = math.inf
+    for k in range(k_first, k_hi + 1):
+        prob = StanceProblem(
+            yaw_offsets_rad=offsets, robot=rob, start=q0, goal=g_branch, k=k, objective=obj,
+            energy=bool(en), turn=turn_t, final_stance=stance, forward=fwd,
+        )
+        runs: list[tuple[str, FloatArray]] = []
+        zw = warm_start(plan, t, prob)
+        if zw is not None:
+            if not optimise:
+                runs.append(("correct", zw))
+            runs.append((meth, zw))
+        if zw is None or k > rest + 1 or fewest:
+            runs += [
+                (meth, initial_guess(prob, shape=shape, backward=bw))
+                for shape, bw in (("line", False), ("turn", False), ("turn", True))
+            ]
+        tried: list[Solution] = []
+        for how, z0 in runs:
+            sol = goal_correction(prob, z0) if how == "correct" else _solve(prob, how, z0)
+            tried.append(sol)
+            iterations += sol.iterations
+            if not sol.success:
+                continue
+            result = _make_plan(
+                prob, sol, g, meth, iterations, t0, attempts, k_eq5, bool(en), turn, fs_name
+            )
+            problems = result.check()
+            problems += _stance_kept(result, left, right)
+            if problems:
+                attempts.append(
+                    Attempt(k, "limit", sol.goal_error, "; ".join(str(v) for v in problems[:3]))
+                )
+                continue
+            attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
+            result.attempts = tuple(attempts)
+            result.options = {**result.options, "replanned_from": t}
+            result.time_ms = (time.perf_counter() - t0) * 1e3
+            return result
+        err_k = min((s.goal_error for s in tried), default=math.inf)
+        best_err = min(best_err, err_k)
+        attempts.append(Attempt(k, "infeasible", err_k, f"no solution from {len(tried)} start(s)"))
+    raise InfeasibleError(
+        f"no replan within k_max = {k_hi} SoW from stance {t} meets every limit; closest goal "
+        f"error {best_err:.4g} (needs <= {GOAL_TOL}); tried k = {k_first}..{k_hi}",
+        tuple(attempts),
+        best_err,
+    )
+
+
+def _stance_kept(result: Plan, left: Any, right: Any) -> list[Any]:
+    from .limits import Violation
+
+    out: list[Violation] = []
+    for m, ref in ((0, left), (1, right)):
+        f = result.footsteps[m]
+        moved = math.hypot(f.x - ref.x, f.y - ref.y) + abs(wrap_angle(f.yaw - ref.yaw))
+        if f.side != ref.side or moved > 1e-9:
+            out.append(Violation("stance_moved", m, moved, "the stance feet stay where they are"))
+    return out
