@@ -46,11 +46,19 @@ BASELINES = ("slsqp", "ipopt")
 GUESSES: tuple[tuple[str, bool], ...] = (("line", False), ("turn", False), ("turn", True))
 """Initial guesses tried at each k, in order, as in :func:`pivotgait.plan`."""
 
-__all__ = ["BASELINES", "GUESSES", "get_solver", "heading_branch", "make_plan", "plan_with", "solve_k"]
+__all__ = [
+    "BASELINES",
+    "GUESSES",
+    "get_solver",
+    "heading_branch",
+    "make_plan",
+    "plan_with",
+    "solve_k",
+]
 
 
 def get_solver(baseline: str | SolveFn) -> SolveFn:
-    """The ``solve(prob, z0)`` function of a baseline name (``"slsqp"``, ``"ipopt"``) or a callable."""
+    """The ``solve(prob, z0)`` of a baseline name (``"slsqp"``, ``"ipopt"``) or a callable."""
     if callable(baseline):
         return baseline
     mod: ModuleType
@@ -95,7 +103,9 @@ def solve_k(
     return None, tried
 
 
-def make_plan(prob: Problem, sol: Solution, goal: FloatArray, *, method: str, iterations: int) -> Plan:
+def make_plan(
+    prob: Problem, sol: Solution, goal: FloatArray, *, method: str, iterations: int
+) -> Plan:
     """A :class:`Plan` from a solution (inputs, states, footsteps, energies, goal error)."""
     p, lam, _ = prob.unpack(sol.z)
     U = inputs_from_chain(prob.start, p, lam)
@@ -133,6 +143,7 @@ def plan_with(
     final_stance: FinalStance = "parallel",
     k_max: int | None = None,
     objective: Objective | None = None,
+    forward: bool | None = None,
     exclude_seconds: Callable[[], float] | None = None,
 ) -> Plan:
     """Plan with a baseline solver and the k search of :func:`pivotgait.plan`.
@@ -147,6 +158,8 @@ def plan_with(
         final_stance: ``"parallel"`` or ``"free"``.
         k_max: largest k tried; None = lower bound + 10.
         objective: weights of V; None = defaults.
+        forward: forbid backward swings after the first stage; None = True when a
+            turn is commanded (as :func:`pivotgait.plan`).
         exclude_seconds: a clock of time to leave out of ``Plan.time_ms`` [s] (for
             IPOPT: ``lambda: ipopt.BUILD_SECONDS[0]``, the one-off solver builds).
 
@@ -170,18 +183,31 @@ def plan_with(
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
     _, k_lb = k_bounds(q0, g_branch, rob, final_stance=final_stance, l_goal_m=l_goal)
     k_hi = k_lb + 10 if k_max is None else int(k_max)
-    attempts = [Attempt(k, "certificate", math.nan, "below the reachability lower bound") for k in range(1, k_lb)]
+    attempts = [
+        Attempt(k, "certificate", math.nan, "below the reachability lower bound")
+        for k in range(1, k_lb)
+    ]
+    fwd = (turn is not None) if forward is None else bool(forward)
     iterations = 0
     for k in range(k_lb, k_hi + 1):
         prob = Problem(
-            robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=energy,
-            turn=turn, final_stance=final_stance,
+            robot=rob,
+            start=q0,
+            goal=g_branch,
+            k=k,
+            objective=obj,
+            energy=energy,
+            turn=turn,
+            final_stance=final_stance,
+            forward=fwd,
         )
         sol, tried = solve_k(prob, solver)
         iterations += sum(s.iterations for s in tried)
         err = min(s.goal_error for s in tried)
         if sol is None:
-            attempts.append(Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)"))
+            attempts.append(
+                Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)")
+            )
             continue
         result = make_plan(prob, sol, g, method=str(name), iterations=iterations)
         problems = result.check()
@@ -194,6 +220,7 @@ def plan_with(
         result.time_ms = (time.perf_counter() - t0 - ex) * 1e3
         return result
     raise InfeasibleError(
-        f"{name}: no plan within k_max = {k_hi} SoW (tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
+        f"{name}: no plan within k_max = {k_hi} SoW "
+        f"(tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
         tuple(attempts),
     )

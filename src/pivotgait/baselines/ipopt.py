@@ -95,6 +95,7 @@ def _key(prob: Problem) -> tuple[Any, ...]:
         prob.turn,
         prob.final_stance,
         prob.turn_min_rad,
+        getattr(prob, "forward", False),
     )
 
 
@@ -121,7 +122,9 @@ def _expressions(prob: Problem, z: Any, par: Any) -> dict[str, Any]:
     for j in range(k2 + 1):
         s = 1.0 if j % 2 == 0 else -1.0
         fx, fy = feet[-1]
-        feet.append((fx + s * lam_all[j] * ca.cos(sigma[j]), fy + s * lam_all[j] * ca.sin(sigma[j])))
+        feet.append(
+            (fx + s * lam_all[j] * ca.cos(sigma[j]), fy + s * lam_all[j] * ca.sin(sigma[j]))
+        )
     n_feet = k2 + 2
     # yaws (Sec. III-C)
     half = math.pi / 2
@@ -237,8 +240,15 @@ def _build(prob: Problem, max_iter: int | None = None) -> _Built:
         )
     )
     k2 = 2 * prob.k
-    lbx = np.concatenate((np.full(k2, -r.pivot_max_rad), np.full(k2, r.l_min_m), np.full(prob.n - 2 * k2, -math.pi / 2)))
-    ubx = np.concatenate((np.full(k2, r.pivot_max_rad), np.full(k2, r.l_max_m), np.full(prob.n - 2 * k2, math.pi / 2)))
+    n_d = prob.n - 2 * k2
+    lbx = np.concatenate(
+        (np.full(k2, -r.pivot_max_rad), np.full(k2, r.l_min_m), np.full(n_d, -math.pi / 2))
+    )
+    ubx = np.concatenate(
+        (np.full(k2, r.pivot_max_rad), np.full(k2, r.l_max_m), np.full(n_d, math.pi / 2))
+    )
+    if getattr(prob, "forward", False):
+        lbx[2:k2] = 0.0  # forward walking after the first stage: pivots >= 0
     nlp = {"x": z, "p": par, "f": e["V"], "g": g}
     opts = dict(IPOPT_OPTIONS)
     if max_iter is not None:
@@ -266,7 +276,7 @@ def evaluate(prob: Problem, z: FloatArray) -> dict[str, FloatArray]:
     """
     b = _build(prob)
     out = b.funcs(z=np.asarray(z, dtype=float), par=_params(prob))
-    res = {nm: np.asarray(v, dtype=float).ravel() for nm, v in out.items()}
+    res: dict[str, FloatArray] = {nm: np.asarray(v, dtype=float).ravel() for nm, v in out.items()}
     res["feet"] = res["feet"].reshape(-1, 2)
     res["bounds"] = np.vstack((b.lbx, b.ubx))
     return res
@@ -296,7 +306,10 @@ def solve(prob: Problem, z0: FloatArray, *, max_iter: int | None = None) -> Solu
 
 def _solution(prob: Problem, z: FloatArray, status: str, iterations: int) -> Solution:
     viol = prob.violations(z)
-    ok = viol["goal"] <= FEAS_TOL and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
+    ok = (
+        viol["goal"] <= FEAS_TOL
+        and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
+    )
     return Solution(
         problem=prob,
         z=z,

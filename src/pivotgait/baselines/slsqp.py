@@ -84,7 +84,10 @@ def solve(prob: Problem, z0: FloatArray, *, options: dict[str, Any] | None = Non
     )
     z = np.clip(np.asarray(res.x, dtype=float), prob.lb, prob.ub)
     viol = prob.violations(z)
-    ok = viol["goal"] <= FEAS_TOL and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
+    ok = (
+        viol["goal"] <= FEAS_TOL
+        and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
+    )
     return Solution(
         problem=prob,
         z=z,

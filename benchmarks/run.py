@@ -1,0 +1,641 @@
+#!/usr/bin/env python
+"""pivotgait against general NLP solvers on the same problems.
+
+Run: ``python benchmarks/run.py [--quick]``.
+
+Goals: the paper's targets A (1, 1, 0), B (1, 1, pi, turn cw), C (1, -1, 0, turn cw)
+and 200 random goals (seed 0, x, y ~ U[-3, 3] m, theta ~ U[-pi, pi]) from
+(0, 0, 0, 0.19, 0.19) with HRP-2. Methods:
+
+* ``pivotgait``: :func:`pivotgait.plan` with its defaults (SQP, k search);
+* ``paper``: ``method="paper"`` (Fig. 4 literally), on A, B, C only (seconds per plan);
+* at a fixed k (pivotgait's k, on pivotgait's own :class:`~pivotgait.problem.Problem`,
+  the same initial guesses in the same order): pivotgait's SQP, SLSQP and IPOPT;
+* with the same k search as pivotgait: SLSQP and IPOPT
+  (:func:`pivotgait.baselines.plan_with`); SLSQP on a subset (it is slow).
+
+A plan counts as a success only if it passes the independent checker
+(``benchmarks/checker.py``). Times are wall times of one process on one thread
+(BLAS threads are pinned to 1 before numpy loads: on this machine OpenBLAS threads
+make small dense solves several times slower); IPOPT's one-off CasADi solver
+builds are excluded and reported apart. The "fewest steps" check solves each goal
+at pivotgait's k - 1 with IPOPT from 5 initial guesses.
+
+Writes ``benchmarks/RESULTS.md`` (tables) and ``benchmarks/results.json`` (per goal).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import cProfile  # noqa: E402
+import datetime as dt  # noqa: E402
+import io  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import pstats  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from importlib import metadata  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from checker import check  # noqa: E402
+
+import pivotgait  # noqa: E402
+from pivotgait.baselines import GUESSES, ipopt, make_plan, plan_with, slsqp, solve_k  # noqa: E402
+from pivotgait.guess import initial_guess  # noqa: E402
+from pivotgait.planner import k_bounds  # noqa: E402
+from pivotgait.problem import Problem, Solution  # noqa: E402
+from pivotgait.solvers import sqp  # noqa: E402
+
+START = (0.0, 0.0, 0.0, 0.19, 0.19)
+ROBOT = pivotgait.HRP2
+Goal = dict[str, Any]
+
+
+def make_goals(n_random: int) -> list[Goal]:
+    """The paper's A, B, C and the first ``n_random`` of the 200 seeded random goals."""
+    out: list[Goal] = [
+        {"name": "A", "goal": (1.0, 1.0, 0.0), "turn": None},
+        {"name": "B", "goal": (1.0, 1.0, math.pi), "turn": "cw"},
+        {"name": "C", "goal": (1.0, -1.0, 0.0), "turn": "cw"},
+    ]
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-3.0, 3.0, size=(200, 2))
+    th = rng.uniform(-math.pi, math.pi, size=200)
+    for i in range(n_random):
+        out.append(
+            {
+                "name": f"r{i:03d}",
+                "goal": (float(xy[i, 0]), float(xy[i, 1]), float(th[i])),
+                "turn": None,
+            }
+        )
+    return out
+
+
+def _valid(plan: pivotgait.Plan, g: Goal) -> list[str]:
+    return check(plan.footsteps, start=START, goal=g["goal"], robot=ROBOT, turn=g["turn"])
+
+
+def _timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    b0 = ipopt.BUILD_SECONDS[0]
+    t0 = time.perf_counter()
+    out = fn()
+    return out, (time.perf_counter() - t0 - (ipopt.BUILD_SECONDS[0] - b0)) * 1e3
+
+
+def run_plan(g: Goal, method: str) -> dict[str, Any]:
+    """One full plan (with the k search) by ``method``; validity by the independent checker."""
+
+    def go() -> pivotgait.Plan:
+        if method == "pivotgait":
+            return pivotgait.plan(g["goal"], start=START, turn=g["turn"])
+        if method == "paper":
+            return pivotgait.plan(g["goal"], start=START, turn=g["turn"], method="paper")
+        return plan_with(method.split("-")[0], g["goal"], start=START, turn=g["turn"])
+
+    try:
+        plan, ms = _timed(go)
+    except Exception as e:  # InfeasibleError, or anything else: record it, keep going
+        return {
+            "ok": False,
+            "ms": math.nan,
+            "sow": None,
+            "V": math.nan,
+            "error": f"{type(e).__name__}: {e}"[:200],
+        }
+    problems = _valid(plan, g)
+    return {
+        "ok": not problems,
+        "ms": ms,
+        "sow": plan.sow,
+        "V": float(plan.solution.objective),
+        "problems": problems[:3],
+        "_plan": plan,
+    }
+
+
+def run_plan_timed(g: Goal, method: str) -> dict[str, Any]:
+    """:func:`run_plan` that also times a plan that ends in :class:`InfeasibleError`."""
+    t0 = time.perf_counter()
+    b0 = ipopt.BUILD_SECONDS[0]
+    rec = run_plan(g, method)
+    if not math.isfinite(rec["ms"]):
+        rec["ms"] = (time.perf_counter() - t0 - (ipopt.BUILD_SECONDS[0] - b0)) * 1e3
+    return rec
+
+
+FIXED_SOLVERS: dict[str, Callable[[Problem, Any], Solution]] = {
+    "pivotgait": sqp.solve,
+    "slsqp": slsqp.solve,
+    "ipopt": ipopt.solve,
+}
+
+
+def run_fixed(prob: Problem, g: Goal, name: str) -> dict[str, Any]:
+    """The guesses of the k search, in order, at one k, by one solver."""
+    (sol, tried), ms = _timed(lambda: solve_k(prob, FIXED_SOLVERS[name]))
+    if sol is None:
+        return {"ok": False, "ms": ms, "sow": prob.k, "V": math.nan, "starts": len(tried)}
+    plan = make_plan(prob, sol, np.asarray(g["goal"]), method=name, iterations=0)
+    problems = _valid(plan, g)
+    return {
+        "ok": not problems,
+        "ms": ms,
+        "sow": prob.k,
+        "V": float(sol.objective),
+        "starts": len(tried),
+    }
+
+
+def _same_problem(prob: Problem, k: int) -> Problem:
+    return Problem(
+        robot=prob.robot,
+        start=prob.start,
+        goal=prob.goal,
+        k=k,
+        objective=prob.objective,
+        energy=prob.energy,
+        turn=prob.turn,
+        final_stance=prob.final_stance,
+        turn_min_rad=prob.turn_min_rad,
+        forward=getattr(prob, "forward", False),
+    )
+
+
+def fewest_steps(prob: Problem, g: Goal, seed: int) -> dict[str, Any]:
+    """Is there a valid plan at ``prob.k - 1``? IPOPT from 5 initial guesses."""
+    k1 = prob.k - 1
+    l_goal = prob.l_desired
+    _, k_lb = k_bounds(
+        prob.start, prob.goal, prob.robot, final_stance=prob.final_stance, l_goal_m=l_goal
+    )
+    if k1 < max(1, k_lb):
+        return {"k": k1, "found": False, "by": "lower bound", "ms": 0.0}
+    p1 = _same_problem(prob, k1)
+    rng = np.random.default_rng(seed)
+    guesses = [initial_guess(p1, shape=s, backward=b) for s, b in GUESSES]
+    for base in (guesses[0], guesses[1]):
+        z = base.copy()
+        z[: p1.n_p] += rng.normal(0.0, 0.3, p1.n_p)
+        z[p1.n_p : p1.n_p + p1.n_lam] += rng.normal(0.0, 0.02, p1.n_lam)
+        guesses.append(np.clip(z, p1.lb, p1.ub))
+    t0 = time.perf_counter()
+    for z0 in guesses:
+        sol = ipopt.solve(p1, z0)
+        if sol.success:
+            plan = make_plan(p1, sol, np.asarray(g["goal"]), method="ipopt", iterations=0)
+            if not _valid(plan, g):
+                return {
+                    "k": k1,
+                    "found": True,
+                    "by": "ipopt",
+                    "ms": (time.perf_counter() - t0) * 1e3,
+                }
+    return {"k": k1, "found": False, "by": "ipopt x5", "ms": (time.perf_counter() - t0) * 1e3}
+
+
+def import_time(repeats: int = 7) -> dict[str, float]:
+    """Median ``import pivotgait`` time in fresh interpreters [s]: -X importtime and wall."""
+    cum, wall = [], []
+    for _ in range(repeats):
+        r = subprocess.run(
+            [sys.executable, "-X", "importtime", "-c", "import pivotgait"],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        for line in r.stderr.splitlines():
+            parts = [p.strip() for p in line.split("|")]
+            if len(parts) == 3 and parts[2] == "pivotgait":
+                cum.append(int(parts[1]) * 1e-6)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import pivotgait"], check=True)
+        t1 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        t2 = time.perf_counter()
+        wall.append((t1 - t0) - (t2 - t1))
+    return {"importtime_s": statistics.median(cum), "wall_minus_bare_s": statistics.median(wall)}
+
+
+# -- statistics ------------------------------------------------------------------------
+def _pct(x: list[float], q: float) -> float:
+    return float(np.percentile(x, q)) if x else math.nan
+
+
+def summarise(
+    recs: list[dict[str, Any]], ref: list[dict[str, Any]], ipo: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """Success, times, objective vs IPOPT (same k), SoW, per-goal time ratio vs ``ref``."""
+    idx = [i for i, r in enumerate(recs) if r is not None]
+    ok = [i for i in idx if recs[i]["ok"]]
+    ms = [recs[i]["ms"] for i in idx if math.isfinite(recs[i]["ms"])]
+    rel = [
+        (recs[i]["V"] - ipo[i]["V"]) / abs(ipo[i]["V"])
+        for i in ok
+        if ipo[i] is not None and ipo[i]["ok"] and ipo[i]["sow"] == recs[i]["sow"]
+    ]
+    ratio = [
+        recs[i]["ms"] / ref[i]["ms"]
+        for i in idx
+        if ref[i] is not None and math.isfinite(recs[i]["ms"]) and ref[i]["ms"] > 0
+    ]
+    sows = [recs[i]["sow"] for i in ok]
+    ref_sow = [(recs[i]["sow"], ref[i]["sow"]) for i in ok if ref[i] is not None and ref[i]["ok"]]
+    return {
+        "n": len(idx),
+        "success": len(ok) / len(idx) if idx else math.nan,
+        "n_ok": len(ok),
+        "median_ms": _pct(ms, 50),
+        "p95_ms": _pct(ms, 95),
+        "rel_V_median": _pct(rel, 50),
+        "rel_V_max": max(rel) if rel else math.nan,
+        "rel_V_within_0.1pct": (sum(v <= 1e-3 for v in rel) / len(rel)) if rel else math.nan,
+        "n_rel": len(rel),
+        "sow_mean": float(np.mean(sows)) if sows else math.nan,
+        "sow_total": int(sum(sows)),
+        "sow_vs_pg": (
+            sum(a < b for a, b in ref_sow),
+            sum(a == b for a, b in ref_sow),
+            sum(a > b for a, b in ref_sow),
+        ),
+        "ratio_vs_pg_median": _pct(ratio, 50),
+    }
+
+
+def _f(v: float, fmt: str = ".1f") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def machine() -> dict[str, str]:
+    """CPU model and core count (lscpu), Python and package versions, git commit."""
+    info: dict[str, str] = {}
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            k, _, v = line.partition(":")
+            if k.strip() in ("Model name", "CPU(s)", "Thread(s) per core", "CPU max MHz"):
+                info[k.strip()] = v.strip()
+    except (OSError, subprocess.CalledProcessError):
+        info["Model name"] = platform.processor()
+    info["python"] = platform.python_version()
+    for pkg in ("pivotgait", "numpy", "scipy", "daqp", "casadi"):
+        try:
+            info[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            info[pkg] = "missing"
+    try:
+        info["git"] = subprocess.run(
+            ["git", "-C", str(HERE.parent), "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        info["git"] = "?"
+    return info
+
+
+def profile_pg(goals: list[Goal], path: Path) -> str:
+    """cProfile of pivotgait's default over ``goals``; top functions, written to ``path``."""
+    pr = cProfile.Profile()
+    pr.enable()
+    for g in goals:
+        with contextlib.suppress(pivotgait.InfeasibleError):
+            pivotgait.plan(g["goal"], start=START, turn=g["turn"])
+    pr.disable()
+    s = io.StringIO()
+    st = pstats.Stats(pr, stream=s)
+    st.sort_stats("tottime").print_stats(25)
+    st.sort_stats("cumulative").print_stats(25)
+    path.write_text(s.getvalue())
+    return s.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the suite; print the tables and write RESULTS.md and results.json."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="20 random goals, paper on A only")
+    ap.add_argument("--random", type=int, default=None, help="number of random goals (default 200)")
+    ap.add_argument(
+        "--slsqp-search", type=int, default=None, help="random goals for SLSQP's k search"
+    )
+    ap.add_argument("--paper-random", type=int, default=0, help="random goals for method='paper'")
+    ap.add_argument("--no-profile", action="store_true", help="skip the profile of pivotgait")
+    ap.add_argument("--out", type=Path, default=HERE / "RESULTS.md")
+    ap.add_argument("--json", type=Path, default=HERE / "results.json")
+    ap.add_argument("--report-only", action="store_true", help="rewrite --out from --json, no runs")
+    a = ap.parse_args(argv)
+    if a.report_only:
+        print(write_results(json.loads(a.json.read_text()), a.out))
+        return 0
+    n_rand = a.random if a.random is not None else (20 if a.quick else 200)
+    n_slsqp = a.slsqp_search if a.slsqp_search is not None else (3 if a.quick else 40)
+    goals = make_goals(n_rand)
+    date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    load0 = os.getloadavg()
+    t_start = time.perf_counter()
+    N = len(goals)
+    R: dict[str, list[Any]] = {
+        m: [None] * N
+        for m in (
+            "pivotgait",
+            "paper",
+            "fixed-pivotgait",
+            "fixed-slsqp",
+            "fixed-ipopt",
+            "ipopt",
+            "slsqp",
+        )
+    }
+    fewest: list[dict[str, Any] | None] = [None] * N
+    # warm up: imports, first calls
+    pivotgait.plan((0.3, 0.2, 0.0))
+    for i, g in enumerate(goals):
+        is_abc = g["name"] in ("A", "B", "C")
+        rnd = i - 3
+        pg = run_plan_timed(g, "pivotgait")
+        R["pivotgait"][i] = pg
+        if (is_abc and (not a.quick or g["name"] == "A")) or (not is_abc and rnd < a.paper_random):
+            R["paper"][i] = run_plan_timed(g, "paper")
+        plan = pg.get("_plan")
+        if plan is not None and plan.solution is not None:
+            prob = plan.solution.problem
+            for name in ("pivotgait", "slsqp", "ipopt"):
+                R[f"fixed-{name}"][i] = run_fixed(prob, g, name)
+            fewest[i] = fewest_steps(prob, g, seed=i)
+        R["ipopt"][i] = run_plan_timed(g, "ipopt")
+        if is_abc or rnd < n_slsqp:
+            R["slsqp"][i] = run_plan_timed(g, "slsqp")
+        line = f"{g['name']:>5} pg {pg['ms']:8.1f} ms k={pg['sow']} ok={pg['ok']}"
+        for m in ("fixed-pivotgait", "fixed-ipopt", "fixed-slsqp", "ipopt", "slsqp", "paper"):
+            r = R[m][i]
+            if r is not None:
+                line += f" | {m} {r['ms']:.1f} k={r['sow']} {'ok' if r['ok'] else 'FAIL'}"
+        if fewest[i] is not None:
+            line += f" | k-1: {'FOUND' if fewest[i]['found'] else 'none'} ({fewest[i]['by']})"
+        print(line, flush=True)
+    elapsed = time.perf_counter() - t_start
+    imp = import_time()
+    if not a.no_profile:
+        profile_pg(goals[3:] or goals, HERE / "PROFILE.txt")
+    data = {
+        "goals": goals,
+        "results": {k: [_public(r) for r in v] for k, v in R.items()},
+        "fewest": fewest,
+        "meta": {
+            "command": "python benchmarks/run.py" + (" --quick" if a.quick else ""),
+            "argv": sys.argv[1:],
+            "date": date,
+            "elapsed_s": elapsed,
+            "load": load0,
+            "load_end": os.getloadavg(),
+            "import": imp,
+            "machine": machine(),
+            "build_s": ipopt.BUILD_SECONDS[0],
+        },
+    }
+    a.json.write_text(json.dumps(data, indent=1, default=str))
+    print(write_results(data, a.out))
+    return 0
+
+
+def _public(r: dict[str, Any] | None) -> dict[str, Any] | None:
+    return None if r is None else {k: v for k, v in r.items() if not k.startswith("_")}
+
+
+HEADER = """# pivotgait benchmark results
+
+Command: `{command}` (wrote this file; per-goal records in `benchmarks/results.json`, profile in
+`benchmarks/PROFILE.txt`).
+
+- Date: {date}; the run took {minutes:.1f} min; load average {load0:.2f} at start, {load1:.2f} at
+  end (the machine was shared with other work: absolute times are noisy, per-goal ratios less so).
+- Machine: {cpu}, {ncpu} CPUs, {tpc} thread(s) per core; one process, BLAS threads pinned to 1.
+- Versions: Python {python}, pivotgait {pivotgait} (git {git}), numpy {numpy}, scipy {scipy},
+  daqp {daqp}, casadi {casadi} (with its bundled IPOPT).
+- Goals: A (1, 1, 0), B (1, 1, pi, turn cw), C (1, -1, 0, turn cw) and {n_rand} random goals
+  (seed 0, x, y ~ U[-3, 3] m, theta ~ U[-pi, pi]) from (0, 0, 0, 0.19, 0.19), HRP-2, the default
+  objective with energy.
+- Valid = passes the independent checker `benchmarks/checker.py` (from the footsteps only:
+  distances, pivots, sector, relative yaw, exact sole distance >= 1 cm, goal error <= 5e-4, final
+  stance, commanded turn).
+- Fixed k: pivotgait's k, on pivotgait's own `Problem` object, each solver from the k search's
+  initial guesses (line, turn, turn backwards) in that order until one succeeds.
+- V vs IPOPT: (V - V_IPOPT) / V_IPOPT on the goals both solved at the same k (negative = better
+  than IPOPT). Time ratio: method time / pivotgait time, per goal, median (fixed k: / pivotgait's
+  SQP at that k); for IPOPT a ratio >= 3 means pivotgait is 3x faster.
+- IPOPT: CasADi SX model with exact Hessians, one solver per problem structure, built once
+  ({build:.1f} s in all, excluded from the times). SLSQP's k search ran on A, B, C and the first
+  {n_sl} random goals (it takes seconds per goal); method="paper" on {n_pa} goal(s) (seconds to a
+  minute per plan).
+
+"""
+
+FEWEST = """## Fewest steps
+
+For each goal, IPOPT at pivotgait's k - 1, on the same problem, from 5 initial guesses (line, turn,
+turn backwards, and the first two perturbed by N(0, 0.3 rad) on the pivots and N(0, 2 cm) on the
+lengths); a k - 1 below the reachability lower bound needs no solve.
+
+- Random goals: no valid plan with one SoW fewer for **{n_none} / {n_fw} ({pct:.1f} %)**
+  ({n_bound} by the lower bound, {n_ipopt} by IPOPT).
+- IPOPT found a valid plan at k - 1 for {n_found}: {found}.
+- A, B, C: {abc}.
+- SoW of IPOPT's own k search against pivotgait's (fewer / equal / more): {ks}.
+"""
+
+
+def write_results(data: dict[str, Any], out: Path) -> str:
+    """Write RESULTS.md from the run's records (``results.json`` layout); returns its text."""
+    goals, R, fewest, meta = data["goals"], data["results"], data["fewest"], data["meta"]
+    m, imp = meta["machine"], meta["import"]
+    N = len(goals)
+    rand = list(range(3, N))
+    rows = [
+        ("pivotgait (default, k search)", "pivotgait", "pivotgait", "ipopt"),
+        ("paper (Fig. 4, k search)", "paper", "pivotgait", "ipopt"),
+        ("IPOPT (same k search)", "ipopt", "pivotgait", "ipopt"),
+        ("SLSQP (same k search)", "slsqp", "pivotgait", "ipopt"),
+        ("pivotgait SQP (fixed k)", "fixed-pivotgait", "fixed-pivotgait", "fixed-ipopt"),
+        ("IPOPT (fixed k)", "fixed-ipopt", "fixed-pivotgait", "fixed-ipopt"),
+        ("SLSQP (fixed k)", "fixed-slsqp", "fixed-pivotgait", "fixed-ipopt"),
+    ]
+
+    def table(sel: list[int]) -> list[str]:
+        lines = [
+            "| method | goals | success | median ms | p95 ms "
+            "| V vs IPOPT, same k: median / max (share <= +0.1 %) "
+            "| SoW mean (fewer / equal / more than pivotgait) "
+            "| median per-goal time ratio method / pivotgait |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for label, key, ref, ipo in rows:
+            pick = [R[key][i] if i in sel else None for i in range(N)]
+            if not any(p is not None for p in pick):
+                continue
+            s = summarise(pick, R[ref], R[ipo])
+            fe = s["sow_vs_pg"]
+            rel = (
+                f"{_f(100 * s['rel_V_median'], '+.3f')} % / {_f(100 * s['rel_V_max'], '+.3f')} % "
+                f"({_f(100 * s['rel_V_within_0.1pct'], '.0f')} % of {s['n_rel']})"
+            )
+            lines.append(
+                f"| {label} | {s['n']} | {100 * s['success']:.1f} % ({s['n_ok']}) "
+                f"| {_f(s['median_ms'])} | {_f(s['p95_ms'])} | {rel} "
+                f"| {_f(s['sow_mean'], '.2f')} ({fe[0]} / {fe[1]} / {fe[2]}) "
+                f"| {_f(s['ratio_vs_pg_median'], '.2f')} |"
+            )
+        return lines
+
+    abc = ["| goal | method | valid | ms | SoW | V |", "|---|---|---|---|---|---|"]
+    for i in range(min(3, N)):
+        g = goals[i]
+        gl = f"{g['name']} ({g['goal'][0]:g}, {g['goal'][1]:g}, {g['goal'][2]:.4f})"
+        gl += f", turn {g['turn']}" if g["turn"] else ""
+        for key in (
+            "pivotgait",
+            "paper",
+            "ipopt",
+            "slsqp",
+            "fixed-pivotgait",
+            "fixed-ipopt",
+            "fixed-slsqp",
+        ):
+            r = R[key][i]
+            if r is not None:
+                abc.append(
+                    f"| {gl} | {key} | {r['ok']} | {_f(r['ms'])} | {r['sow']} "
+                    f"| {_f(r['V'], '.5f')} |"
+                )
+    fw = [f for f in fewest[3:] if f is not None]
+    n_none = sum(not f["found"] for f in fw)
+    n_bound = sum(f["by"] == "lower bound" for f in fw)
+    found = [goals[3 + i]["name"] for i, f in enumerate(fewest[3:]) if f is not None and f["found"]]
+    fw_abc = [(goals[i]["name"], f) for i, f in enumerate(fewest[:3]) if f is not None]
+    pg = summarise(R["pivotgait"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
+    fx = (
+        summarise(R["fixed-ipopt"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:])
+        if rand
+        else None
+    )
+    ks = summarise(R["ipopt"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
+    fq = (
+        summarise(R["fixed-pivotgait"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:])
+        if rand
+        else None
+    )
+    share = [
+        R["fixed-pivotgait"][i]["ms"] / R["pivotgait"][i]["ms"]
+        for i in rand
+        if R["fixed-pivotgait"][i] is not None and R["pivotgait"][i]["ms"] > 0
+    ]
+    n_sl = sum(R["slsqp"][i] is not None for i in rand)
+    n_pa = sum(R["paper"][i] is not None for i in range(N))
+    pct_none = 100 * n_none / max(1, len(fw))
+
+    def yes(v: bool) -> str:
+        return "yes" if v else "**no**"
+
+    head = HEADER.format(
+        command=meta["command"],
+        date=meta["date"],
+        minutes=meta["elapsed_s"] / 60,
+        load0=meta["load"][0],
+        load1=meta["load_end"][0],
+        cpu=m.get("Model name", "?"),
+        ncpu=m.get("CPU(s)", "?"),
+        tpc=m.get("Thread(s) per core", "?"),
+        n_rand=len(rand),
+        build=meta["build_s"],
+        n_sl=n_sl,
+        n_pa=n_pa,
+        **m,
+    )
+    abc_few = ", ".join(
+        f"{nm}: {'found' if f['found'] else 'none'} ({f['by']})" for nm, f in fw_abc
+    )
+    few = FEWEST.format(
+        n_none=n_none,
+        n_fw=len(fw),
+        pct=pct_none,
+        n_bound=n_bound,
+        n_ipopt=len(fw) - n_bound,
+        n_found=len(fw) - n_none,
+        found=", ".join(found) or "-",
+        abc=abc_few,
+        ks=" / ".join(str(v) for v in ks["sow_vs_pg"]) if ks else "n/a",
+    )
+    L: list[str] = [
+        *head.splitlines(),
+        f"## {len(rand)} random goals",
+        "",
+        *(table(rand) if rand else ["(none)"]),
+        "",
+        "## Paper targets A, B, C",
+        "",
+        *abc,
+        "",
+        *few.splitlines(),
+        "",
+        "## Targets (random goals)",
+        "",
+        "| target | measured | met |",
+        "|---|---|---|",
+    ]
+    if pg and ks and fx and fq:
+        L += [
+            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms "
+            f"| {yes(pg['median_ms'] <= 5)} |",
+            f"| full plan p95 <= 25 ms | {_f(pg['p95_ms'])} ms | {yes(pg['p95_ms'] <= 25)} |",
+            f"| >= 3x faster than IPOPT, same k search (median t_IPOPT / t_pivotgait) "
+            f"| {_f(ks['ratio_vs_pg_median'], '.2f')} | {yes(ks['ratio_vs_pg_median'] >= 3)} |",
+            f"| >= 3x faster than IPOPT, fixed k (median t_IPOPT / t_SQP) "
+            f"| {_f(fx['ratio_vs_pg_median'], '.2f')} | {yes(fx['ratio_vs_pg_median'] >= 3)} |",
+            f"| objective <= IPOPT's + 0.1 %, fixed k (share of goals) "
+            f"| {_f(100 * fq['rel_V_within_0.1pct'])} % of {fq['n_rel']} "
+            f"| {yes(fq['rel_V_within_0.1pct'] >= 1.0)} |",
+            f"| fewest steps >= 98 % | {pct_none:.1f} % | {yes(pct_none >= 98)} |",
+        ]
+    L += [
+        f"| `import pivotgait` < 0.3 s | {imp['importtime_s']:.3f} s (-X importtime, median of 7), "
+        f"{imp['wall_minus_bare_s']:.3f} s (fresh interpreter minus bare) "
+        f"| {yes(imp['importtime_s'] < 0.3)} |",
+        "",
+        "Share of pivotgait's time spent at its final k (fixed-k SQP time / full plan time, median",
+        f"over goals): {_f(100 * _pct(share, 50), '.0f')} %; the rest goes to the k values that",
+        "turn out infeasible.",
+    ]
+    prof = HERE / "PROFILE.txt"
+    if prof.exists():
+        top = prof.read_text().splitlines()[:40]
+        L += [
+            "",
+            "## Where pivotgait's time goes (cProfile, random goals, top by own time)",
+            "",
+            "```",
+        ]
+        L += [ln.rstrip() for ln in top] + ["```"]
+    txt = "\n".join(L) + "\n"
+    out.write_text(txt)
+    return txt
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
