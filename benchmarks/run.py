@@ -554,7 +554,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         return "yes" if v else "**no**"
 
     head = HEADER.format(
-        command=meta["command"],
+        command=" ".join(["python benchmarks/run.py", *meta.get("argv", [])]),
         date=meta["date"],
         minutes=meta["elapsed_s"] / 60,
         load0=meta["load"][0],
