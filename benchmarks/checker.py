@@ -86,6 +86,7 @@ def check(
     robot: Robot,
     final_stance: str = "parallel",
     turn: str | None = None,
+    start_feet: Sequence[Footstep] | None = None,
 ) -> list[str]:
     """Every rule the footsteps break (empty list = valid).
 
@@ -96,6 +97,8 @@ def check(
         robot: the limits.
         final_stance: ``"parallel"`` or ``"free"``.
         turn: ``"cw"``, ``"ccw"`` or None.
+        start_feet: the two feet the plan must start from (a stance reached mid-walk, whose
+            yaws need not be parallel); None = the parallel feet of ``start``.
     """
     r = robot
     out: list[str] = []
@@ -109,13 +112,21 @@ def check(
         if s != ("left" if m % 2 == 0 else "right"):
             out.append(f"footstep {m} is {s}: sides must alternate left, right")
     x0, y0, th0, l1 = (float(v) for v in start[:4])
-    if (
+    if start_feet is not None:
+        for m, f in enumerate(start_feet[:2]):
+            if (
+                f.side != sides[m]
+                or np.hypot(F[m, 0] - f.x, F[m, 1] - f.y) > TOL
+                or abs(_wrap(yaw[m] - f.yaw)) > TOL
+            ):
+                out.append(f"footstep {m} is not the stance's foot")
+    elif (
         np.hypot(F[0, 0] - x0, F[0, 1] - y0) > TOL
         or np.hypot(F[1, 0] - x0 - l1 * math.cos(th0), F[1, 1] - y0 - l1 * math.sin(th0)) > TOL
     ):
         out.append("the first two footsteps are not the start")
     for m in (0, 1):
-        if abs(_wrap(yaw[m] - th0 - math.pi / 2)) > TOL:
+        if start_feet is None and abs(_wrap(yaw[m] - th0 - math.pi / 2)) > TOL:
             out.append(f"start footstep {m} yaw {yaw[m]:.6g} != theta0 + pi/2")
     seg = [(F[j + 1] - F[j]) * (1.0 if j % 2 == 0 else -1.0) for j in range(n - 1)]  # left -> right
     ang = [math.atan2(v[1], v[0]) for v in seg]
