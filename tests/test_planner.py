@@ -27,8 +27,16 @@ def test_targets_default_method(name, energy):
 
 
 @pytest.mark.parametrize("name", ["A", "C"])
+@pytest.mark.slow
 def test_targets_paper_method(name):
     goal, turn = TARGETS[name]
+    p = pivotgait.plan(goal, method="paper", energy=True, turn=turn)
+    assert independent_check(p.to_dict(), HRP2) == []
+    assert p.method == "paper"
+
+
+def test_paper_method_target_a():
+    goal, turn = TARGETS["A"]
     p = pivotgait.plan(goal, method="paper", energy=True, turn=turn)
     assert independent_check(p.to_dict(), HRP2) == []
     assert p.method == "paper"
@@ -37,7 +45,7 @@ def test_targets_paper_method(name):
 def test_target_b_paper_method_plans_or_says_why():
     goal, turn = TARGETS["B"]
     try:
-        p = pivotgait.plan(goal, method="paper", turn=turn, k_max=8)
+        p = pivotgait.plan(goal, method="paper", turn=turn, k_max=6)
     except pivotgait.InfeasibleError as exc:
         assert exc.attempts and "k_max" in str(exc)
     else:

@@ -210,7 +210,12 @@ def plan(
         if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
             raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
         k_hi = int(k_max)
-    fwd = (turn_t is not None) if forward is None else bool(forward)
+    # the paper (Sec. III-E) commands the turn through the desired inputs of Eq. 27 only;
+    # the default method makes it a constraint and then walks forward
+    if forward is None:
+        fwd = turn_t is not None and meth == "sqp"
+    else:
+        fwd = bool(forward)
     k_first = k_eq5 if meth == "paper" else k_lb
     attempts: list[Attempt] = []
     for k in range(1, min(k_first, k_hi + 1)):
@@ -226,7 +231,7 @@ def plan(
     for k in range(k_first, k_hi + 1):
         prob = Problem(
             robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=bool(energy),
-            turn=turn_t, final_stance=stance, forward=fwd,
+            turn=turn_t, final_stance=stance, forward=fwd, turn_constraint=meth == "sqp",
         )
         sol, tried = _solve_k(prob, meth, record=record)
         iterations += sum(s.iterations for s in tried)

@@ -90,6 +90,9 @@ class Problem:
         forward: forbid backward swings after the first stage (pivots >= 0); the
             planner sets it when a turn is commanded, so that the robot turns and
             then walks forward as in Fig. 11.
+        turn_constraint: make the commanded turn a hard constraint of the first stage
+            (default); False leaves it to the desired inputs of Eq. 27 alone, as the
+            paper does (used by ``method="paper"``).
     """
 
     def __init__(
@@ -105,6 +108,7 @@ class Problem:
         final_stance: FinalStance = "parallel",
         turn_min_rad: float = math.pi / 12,
         forward: bool = False,
+        turn_constraint: bool = True,
     ) -> None:
         self.robot = robot
         self.start = np.asarray(start, dtype=float).copy()
@@ -116,6 +120,7 @@ class Problem:
         self.final_stance = final_stance
         self.turn_min_rad = turn_min_rad
         self.forward = bool(forward)
+        self.turn_constraint = bool(turn_constraint)
         k2 = 2 * self.k
         self.n_p = k2
         self.n_lam = k2
@@ -183,7 +188,7 @@ class Problem:
             a = s * (Ly[m] - Ly[m - 1])
             rows += [a, -a]
             ub += [r.yaw_rel_max_rad, -r.yaw_rel_min_rad]
-        if self.turn is not None:
+        if self.turn is not None and self.turn_constraint:
             a = np.zeros(n)
             a[1], a[0] = 1.0, -1.0  # theta^1 - theta^0 = uA^0 - uB^0
             if self.turn == "cw":

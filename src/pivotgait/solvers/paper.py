@@ -143,6 +143,8 @@ def solve(
             break
         if err <= goal_tol and worst > 0.0 and it % 50 == 0:
             w_penalty = min(w_penalty * 4.0, 1e9)  # goal held, limits still broken: stiffen
+        if err <= goal_tol and worst > 0.0 and it % 50 == 0:
+            w_penalty = min(w_penalty * 4.0, 1e9)  # goal held, limits still broken: stiffen
         m = prob.n_p + prob.n_lam
         grad_U = M.T @ (gV[:m] + w_penalty * gP[:m])
         J = ch.goal_jacobian() @ M

@@ -1,0 +1,692 @@
+"""k-step reachable regions (Sec. I, II-A) and the minimal number of SoW over a grid of goals.
+
+The k-step reachable region is the set of k-th states that the system can reach
+from the initial state under the limits. Here: the set of final left-foot
+positions ``(x^k, y^k)`` of plans of exactly k SoW that meet every limit of the
+planner (lengths, pivots, landing sector, relative yaw, sole clearance) and end
+standing (the final two feet parallel, as the planner's goals do), with the
+heading ``theta^k`` free; its heading range is reported separately.
+
+Sampling only input series that meet the limits. Random input series almost
+never meet all limits together, so they are not drawn independently. The
+planner's decision vector ``z = (p, lam, delta)`` (:class:`pivotgait.problem.Problem`)
+makes every limit except the sole clearance *linear*: ``A_lin z <= b_lin`` and
+``lb <= z <= ub``, a polytope. Many chains walk inside it by coordinate
+hit-and-run: one variable at a time moves to a point of its feasible interval
+given the others (computed exactly from the rows), chosen uniformly or, with
+probability ``edge_prob``, at an end of the interval, which drives the chains to
+the faces and corners of the polytope where the far boundary of the region
+lies. A move that makes two consecutive soles closer than the clearance is
+undone. Every visited state is a valid plan of k SoW.
+
+Region. The final left feet of all visited states are binned on a grid
+(``cell_m``); the occupied cells, closed by one cell and with holes filled, are
+the region, drawn filled with its boundary contour. It is an inner
+approximation: every cell holds a valid plan, and the far boundary converges
+from inside as the number of samples grows (the heat map, made by the planner,
+is the cross-check). The heading range ``theta^k`` is the exact range over the
+polytope (two linear programs; the clearance is ignored there, so it is an
+outer bound).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from scipy.optimize import linprog
+
+from .planner import DEFAULT_START
+from .problem import Problem
+from .robot import HRP2, Robot
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "HeatMap",
+    "Region",
+    "heading_range",
+    "min_sow_grid",
+    "plot_heatmap",
+    "plot_regions",
+    "reachable_region",
+    "sample_plans",
+]
+
+
+@dataclass
+class Region:
+    """One k-step reachable region on a grid.
+
+    Attributes:
+        k: number of SoW.
+        xs: cell centres in x [m], shape (nx,).
+        ys: cell centres in y [m], shape (ny,).
+        mask: reachable cells, shape (ny, nx).
+        samples: number of valid plans sampled.
+        heading: ``(min, max)`` of the final segment angle ``theta^k`` over the polytope [rad].
+        heading_sampled: ``(min, max)`` of ``theta^k`` over the sampled plans [rad].
+        points: a subsample of the final left feet [m], shape (m, 2).
+        phi: directions of the traced rays [rad].
+        r_max: far boundary along each ray from the midpoint of the initial feet [m].
+    """
+
+    k: int
+    xs: FloatArray
+    ys: FloatArray
+    mask: NDArray[np.bool_]
+    samples: int
+    heading: tuple[float, float] = (math.nan, math.nan)
+    heading_sampled: tuple[float, float] = (math.nan, math.nan)
+    points: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    phi: FloatArray = field(default_factory=lambda: np.zeros(0))
+    r_max: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def cell_m(self) -> float:
+        """Grid cell size [m]."""
+        return float(self.xs[1] - self.xs[0]) if self.xs.size > 1 else 0.0
+
+    @property
+    def area_m2(self) -> float:
+        """Area of the region [m^2]."""
+        return float(self.mask.sum()) * self.cell_m**2
+
+    def contains(self, pts: FloatArray) -> NDArray[np.bool_]:
+        """Whether points [m], shape (n, 2), fall in a reachable cell."""
+        p = np.asarray(pts, dtype=float)
+        h = self.cell_m
+        i = np.rint((p[:, 0] - self.xs[0]) / h).astype(int)
+        j = np.rint((p[:, 1] - self.ys[0]) / h).astype(int)
+        inside = (i >= 0) & (i < self.xs.size) & (j >= 0) & (j < self.ys.size)
+        out = np.zeros(p.shape[0], dtype=bool)
+        out[inside] = self.mask[j[inside], i[inside]]
+        return out
+
+
+def _problem(k: int, robot: Robot, start: FloatArray) -> Problem:
+    # the goal is unused here (no goal rows); only the limits and the layout matter
+    return Problem(
+        robot=robot, start=start, goal=np.array([0.0, 0.0, float(start[2])]), k=k, energy=False
+    )
+
+
+def _neutral(prob: Problem) -> FloatArray:
+    """Stepping in place: zero pivots, middle lengths, no adjustments (meets every limit)."""
+    z = np.zeros(prob.n)
+    z[prob.n_p : prob.n_p + prob.n_lam] = 0.5 * (prob.robot.l_min_m + prob.robot.l_max_m)
+    return np.clip(z, prob.lb, prob.ub)
+
+
+def _feet_batch(prob: Problem, Z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Footstep positions (N, 2k + 2, 2) [m] and yaws (N, 2k + 2) [rad] of many z at once."""
+    x0, y0, th0, l10 = (float(v) for v in prob.start[:4])
+    n = prob.n_p
+    p = Z[:, :n]
+    lam = Z[:, n : n + prob.n_lam]
+    N = Z.shape[0]
+    sign = np.ones(n + 1)
+    sign[1::2] = -1.0
+    sigma = th0 + np.concatenate((np.zeros((N, 1)), np.cumsum(sign[1:] * p, axis=1)), axis=1)
+    lam_all = np.concatenate((np.full((N, 1), l10), lam), axis=1)
+    steps = (sign * lam_all)[:, :, None] * np.stack((np.cos(sigma), np.sin(sigma)), axis=2)
+    feet = np.empty((N, n + 2, 2))
+    feet[:, 0] = (x0, y0)
+    feet[:, 1:] = feet[:, :1] + np.cumsum(steps, axis=1)
+    yaw = math.pi / 2 + th0 + Z @ prob.Ly.T
+    return feet, yaw
+
+
+def _min_gap(prob: Problem, Z: FloatArray) -> FloatArray:
+    """Smallest separating-axis gap between consecutive soles of each z [m], shape (N,).
+
+    The same lower bound of the sole distance as :func:`pivotgait.limits.sat_gap`
+    (without its gradient): the largest gap of the projections on the four edge
+    normals of the two rectangles.
+    """
+    F, yaw = _feet_batch(prob, Z)
+    r = prob.robot
+    a, b = r.sole_length_m / 2, r.sole_width_m / 2
+    d = F[:, 2:] - F[:, 1:-1]  # (N, 2k, 2)
+    y1, y2 = yaw[:, 1:-1], yaw[:, 2:]
+    cd, sd = np.abs(np.cos(y2 - y1)), np.abs(np.sin(y2 - y1))
+    ext_t = a * cd + b * sd  # extent of one sole along the other's toe axis
+    ext_n = a * sd + b * cd
+    best = np.full(y1.shape, -np.inf)
+    for yy in (y1, y2):
+        c, s = np.cos(yy), np.sin(yy)
+        pt = np.abs(d[..., 0] * c + d[..., 1] * s)
+        pn = np.abs(-d[..., 0] * s + d[..., 1] * c)
+        best = np.maximum(best, np.maximum(pt - a - ext_t, pn - b - ext_n))
+    return np.asarray(best.min(axis=1), dtype=float)
+
+
+def _gaps_ok(prob: Problem, Z: FloatArray) -> NDArray[np.bool_]:
+    """Every consecutive (support, swing) sole pair of each z keeps the clearance."""
+    return _min_gap(prob, Z) >= prob.robot.clearance_m - 1e-12
+
+
+def sample_plans(
+    k: int,
+    *,
+    robot: Robot = HRP2,
+    start: tuple[float, ...] = DEFAULT_START,
+    chains: int = 1000,
+    pushed: int = 480,
+    sweeps: int = 10,
+    edge_prob: float = 0.35,
+    seed: int = 0,
+) -> tuple[FloatArray, FloatArray]:
+    """Valid plans of k SoW by coordinate hit-and-run in the limit polytope (see :func:`_sample`)."""
+    feet, th, _, _ = _sample(
+        k, robot=robot, start=start, chains=chains, pushed=pushed, sweeps=sweeps,
+        edge_prob=edge_prob, seed=seed,
+    )
+    return feet, th
+
+
+def _sample(
+    k: int,
+    *,
+    robot: Robot = HRP2,
+    start: tuple[float, ...] = DEFAULT_START,
+    chains: int = 1000,
+    pushed: int = 480,
+    sweeps: int = 10,
+    edge_prob: float = 0.35,
+    seed: int = 0,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Valid plans of k SoW by coordinate hit-and-run in the limit polytope.
+
+    Two kinds of chains: ``chains`` random ones (each move uniform in the
+    variable's feasible interval or, with probability ``edge_prob``, at one of its
+    ends) fill the region; ``pushed`` directional ones, each with its own
+    direction ``e`` (evenly spaced), move each variable to whichever of its
+    current value, the two ends of its interval and a random point puts the final
+    left foot farthest along ``e`` (coordinate ascent on the support function),
+    which traces the far boundary.
+
+    Args:
+        k: number of SoW.
+        robot: profile.
+        start: initial state ``(x, y, theta, l1, l2)`` [m, m, rad, m, m].
+        chains: random chains.
+        pushed: directional chains.
+        sweeps: passes over all variables; every pass records each chain's state.
+        edge_prob: probability that a random move goes to an end of the interval.
+        seed: random seed.
+
+    Returns:
+        ``(feet, theta)``: final left feet [m], shape ((chains + pushed) * sweeps, 2),
+        final segment angles ``theta^k`` [rad], the final states of the directional
+        chains, shape (pushed, n), and their directions [rad], shape (pushed,). Every
+        sample meets every limit of the planner (the goal aside).
+    """
+    rng = np.random.default_rng(seed)
+    prob = _problem(k, robot, np.asarray(start, dtype=float))
+    A, b = prob.A_lin, prob.b_lin
+    N = chains + pushed
+    Z = np.repeat(_neutral(prob)[None, :], N, axis=0)
+    n = prob.n
+    ang = np.linspace(0.0, 2 * math.pi, pushed, endpoint=False) if pushed else np.zeros(0)
+    E = np.column_stack((np.cos(ang), np.sin(ang)))
+    P = slice(chains, N)
+    feet_out: list[FloatArray] = []
+    th_out: list[FloatArray] = []
+    a_theta = prob.Ls[-1]
+    m = 2 * k
+    for _ in range(sweeps):
+        for i in rng.permutation(n):
+            col = A[:, i]
+            rows = np.flatnonzero(np.abs(col) > 1e-12)
+            lo = np.full(N, prob.lb[i])
+            hi = np.full(N, prob.ub[i])
+            if rows.size:
+                slack = b[rows][None, :] - Z @ A[rows].T + Z[:, i : i + 1] * col[rows][None, :]
+                bound = slack / col[rows][None, :]
+                pos = col[rows] > 0
+                if pos.any():
+                    hi = np.minimum(hi, bound[:, pos].min(axis=1))
+                if (~pos).any():
+                    lo = np.maximum(lo, bound[:, ~pos].max(axis=1))
+            okw = hi >= lo
+            width = np.maximum(hi - lo, 0.0)
+            old = Z[:, i].copy()
+            u = rng.random(N)
+            edge = rng.random(N) < edge_prob
+            u = np.where(edge, (u < 0.5).astype(float), u)
+            # random chains: one proposal
+            Z[:, i] = np.where(okw, lo + u * width, old)
+            bad = ~_gaps_ok(prob, Z)
+            Z[bad, i] = old[bad]
+            if pushed:
+                # directional chains: best of current, both ends and the random proposal
+                cand = np.stack((old[P], lo[P], hi[P], Z[P, i]))
+                best = old[P].copy()
+                zp = Z[P].copy()
+                zp[:, i] = best
+                Fb, _ = _feet_batch(prob, zp)
+                score = (Fb[:, m] * E).sum(axis=1)
+                for c in cand[1:]:
+                    zc = Z[P].copy()
+                    zc[:, i] = np.where(okw[P], c, old[P])
+                    Fc, _ = _feet_batch(prob, zc)
+                    sc = (Fc[:, m] * E).sum(axis=1)
+                    better = (sc > score + 1e-12) & _gaps_ok(prob, zc)
+                    best = np.where(better, zc[:, i], best)
+                    score = np.where(better, sc, score)
+                Z[P, i] = best
+        F, _ = _feet_batch(prob, Z)
+        feet_out.append(F[:, m].copy())
+        th_out.append(prob.start[2] + Z @ a_theta)
+    return np.concatenate(feet_out), np.concatenate(th_out), Z[P].copy(), ang
+
+
+_INF = 1e30
+
+
+def _ray_sqp(
+    prob: Problem, z0: FloatArray, centre: FloatArray, phi: float, *, iters: int = 30
+) -> tuple[float, FloatArray, bool]:
+    """Farthest valid final left foot on the ray ``centre + r (cos phi, sin phi)``, by SQP.
+
+    ``max r = e . (F_2k - c)`` s.t. ``n . (F_2k - c) = 0``, the linear limits, the
+    bounds and the sole gaps (linearised), with the exact curvature of ``F_2k``
+    (Lagrangian Hessian made positive definite), a box trust region and an l1
+    merit. Returns ``(r [m], z, valid)``.
+    """
+    import daqp
+
+    e = np.array([math.cos(phi), math.sin(phi)])
+    nrm = np.array([-e[1], e[0]])
+    n = prob.n
+    m = 2 * prob.k
+    nz = prob.n_p + prob.n_lam
+    clr = prob.robot.clearance_m
+    n_lin = prob.A_lin.shape[0]
+    scale = np.ones(n)
+    scale[prob.n_p : nz] = 0.1
+    sense = np.zeros(n + 1 + n_lin + 2 * prob.k, dtype=np.int32)
+    sense[n] = 5
+    soft = sense.copy()
+    soft[n] = 5 + 8
+    soft[n + 1 + n_lin :] = 8
+    mu_eq = 0.0
+    nu = 10.0
+
+    def evalz(z: FloatArray) -> tuple[float, float, Any]:
+        ch = prob.chain(z)
+        d = ch.feet[m] - centre
+        return float(e @ d), float(nrm @ d), ch
+
+    def merit(z: FloatArray) -> float:
+        r, h, ch = evalz(z)
+        gap = prob.clearance_only(z, ch)
+        lin = prob.A_lin @ z - prob.b_lin
+        return -r + nu * (abs(h) + float(np.maximum(0.0, clr - gap).sum()) + float(np.maximum(0.0, lin).sum()))
+
+    z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
+    delta = 0.5
+    phi0 = merit(z)
+    for _ in range(iters):
+        r, h, ch = evalz(z)
+        J = np.zeros((2, n))
+        J[:, : prob.n_p] = ch.dfoot_dp(m)
+        J[:, prob.n_p : nz] = ch.dfoot_dlam(m)
+        gap, Jg = prob.clearance(z, ch)
+        H = np.zeros((n, n))
+        H[:nz, :nz] = ch.goal_position_hessian(-e + mu_eq * nrm) if m == prob.n_p else 0.0
+        w, U = np.linalg.eigh(0.5 * (H + H.T))
+        H = (U * np.maximum(w, 1e-3)) @ U.T
+        g = -(e @ J)
+        A = np.vstack(((nrm @ J)[None, :], prob.A_lin, Jg))
+        hi = np.concatenate((np.minimum(prob.ub - z, delta * scale), [-h], prob.b_lin - prob.A_lin @ z,
+                             np.full(2 * prob.k, _INF)))
+        lo = np.concatenate((np.maximum(prob.lb - z, -delta * scale), [-h], np.full(n_lin, -_INF), clr - gap))
+        d, _, flag, info = daqp.solve(H, g, A, hi, lo, sense)
+        if flag < 0:
+            d, _, flag, info = daqp.solve(H, g, A, hi, lo, soft)
+        elif info["lam"].size > n:
+            lam = np.asarray(info["lam"], dtype=float)
+            mu_eq = float(lam[n])
+            nu_new = 1.5 * float(np.abs(lam[n:]).max()) + 1.0
+            if nu_new > nu:
+                nu = nu_new
+                phi0 = merit(z)
+        if flag < 0 or not np.all(np.isfinite(d)):
+            break
+        zt = np.clip(z + d, prob.lb, prob.ub)
+        pt = merit(zt)
+        if pt < phi0 - 1e-12:
+            step = float(np.abs(d / scale).max())
+            z, phi0 = zt, pt
+            if step > 0.9 * delta:
+                delta = min(2 * delta, 1.0)
+            if step < 1e-9:
+                break
+        else:
+            delta *= 0.5
+            if delta < 1e-8:
+                break
+    r, h, ch = evalz(z)
+    v = prob.violations(z)
+    ok = abs(h) < 1e-7 and v["linear"] < 1e-7 and v["clearance"] < 1e-7 and r > 0
+    return r, z, ok
+
+
+def trace_far_boundary(
+    prob: Problem, centre: FloatArray, starts: FloatArray, start_dirs: FloatArray, *, rays: int = 36
+) -> tuple[FloatArray, FloatArray]:
+    """Far boundary ``r_max(phi)`` [m] of the region on ``rays`` rays from ``centre`` (NaN = no point).
+
+    Each ray is solved by :func:`_ray_sqp` from the directional chain of
+    :func:`_sample` whose direction is nearest; a ray that ends well short of a
+    neighbour (a local optimum) is solved again from the neighbour's solution.
+    """
+    phi = np.linspace(0.0, 2 * math.pi, rays, endpoint=False)
+    r_max = np.full(rays, np.nan)
+    zs: list[FloatArray | None] = [None] * rays
+
+    def attempt(i: int, z0: FloatArray) -> None:
+        r, z, ok = _ray_sqp(prob, z0, centre, float(phi[i]))
+        if ok and not (r <= r_max[i]):  # also true when r_max[i] is NaN
+            r_max[i] = r
+            zs[i] = z
+
+    for i, ph in enumerate(phi):
+        if starts.shape[0]:
+            j = int(np.argmin(np.abs(np.angle(np.exp(1j * (start_dirs - ph))))))
+            attempt(i, starts[j])
+    # second pass: rays far below a neighbour (a local optimum) restart from the neighbour
+    for _pass in range(2):
+        for i in range(rays):
+            for jn in ((i - 1) % rays, (i + 1) % rays):
+                zn = zs[jn]
+                if zn is not None and not (r_max[i] >= 0.97 * r_max[jn]):
+                    attempt(i, zn)
+    return phi, r_max
+
+
+def heading_range(
+    k: int, *, robot: Robot = HRP2, start: tuple[float, ...] = DEFAULT_START
+) -> tuple[float, float]:
+    """Smallest and largest final segment angle ``theta^k`` over the limit polytope [rad].
+
+    ``theta^k = theta^0 + sum(uA - uB)`` is linear in the pivots; two linear
+    programs over the linear limits (clearance ignored: an outer bound).
+    """
+    q0 = np.asarray(start, dtype=float)
+    prob = _problem(k, robot, q0)
+    a = prob.Ls[-1]
+    out: list[float] = []
+    for sign in (1.0, -1.0):
+        res = linprog(
+            sign * a, A_ub=prob.A_lin, b_ub=prob.b_lin, bounds=list(zip(prob.lb, prob.ub, strict=True)),
+            method="highs",
+        )
+        out.append(float(q0[2] + a @ res.x) if res.success else math.nan)
+    return out[0], out[1]
+
+
+def reachable_region(
+    k: int,
+    *,
+    robot: Robot = HRP2,
+    start: tuple[float, ...] = DEFAULT_START,
+    chains: int = 1000,
+    pushed: int = 480,
+    sweeps: int = 10,
+    cell_m: float = 0.02,
+    extent_m: float = 2.2,
+    rays: int = 36,
+    seed: int = 0,
+) -> Region:
+    """The k-step reachable region of the final left foot, from sampled valid plans.
+
+    Args:
+        k: number of SoW (>= 1).
+        robot: profile.
+        start: initial state.
+        chains: random chains of :func:`sample_plans`.
+        pushed: directional chains of :func:`sample_plans`.
+        sweeps: sweeps of :func:`sample_plans`.
+        cell_m: grid cell [m].
+        extent_m: half width of the grid around the start [m].
+        rays: rays of the far-boundary trace (0 = samples only; k = 1 uses samples only).
+        seed: random seed.
+    """
+    feet, th, zp, dirs = _sample(
+        k, robot=robot, start=start, chains=chains, pushed=pushed, sweeps=sweeps, seed=seed
+    )
+    x0, y0 = float(start[0]), float(start[1])
+    xs = np.arange(x0 - extent_m, x0 + extent_m + 1e-9, cell_m)
+    ys = np.arange(y0 - extent_m, y0 + extent_m + 1e-9, cell_m)
+    i = np.rint((feet[:, 0] - xs[0]) / cell_m).astype(int)
+    j = np.rint((feet[:, 1] - ys[0]) / cell_m).astype(int)
+    ok = (i >= 0) & (i < xs.size) & (j >= 0) & (j < ys.size)
+    mask = np.zeros((ys.size, xs.size), dtype=bool)
+    mask[j[ok], i[ok]] = True
+    phi = np.zeros(0)
+    r_max = np.zeros(0)
+    if rays and k >= 2:
+        # the far boundary by SQP along rays from the midpoint of the initial feet; the
+        # star-shaped polygon (the samples show the region holds its centre) joins the samples
+        q0 = np.asarray(start, dtype=float)
+        c = q0[:2] + 0.5 * q0[3] * np.array([math.cos(q0[2]), math.sin(q0[2])])
+        prob = _problem(k, robot, q0)
+        phi, r_max = trace_far_boundary(prob, c, zp, dirs, rays=rays)
+        # where the SQP stopped short (or failed), the farthest sample near the ray counts
+        d = feet - c
+        ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * math.pi)
+        j = np.mod(np.rint(ang / (2 * math.pi / rays)).astype(int), rays)
+        r_s = np.full(rays, np.nan)
+        np.fmax.at(r_s, j, np.hypot(d[:, 0], d[:, 1]))
+        r_max = np.fmax(r_max, r_s)
+        ok_r = np.isfinite(r_max)
+        if ok_r.sum() >= 3 and mask[int(round((c[1] - ys[0]) / cell_m)), int(round((c[0] - xs[0]) / cell_m))]:
+            from matplotlib.path import Path as MplPath
+
+            poly = c + r_max[ok_r, None] * np.column_stack((np.cos(phi[ok_r]), np.sin(phi[ok_r])))
+            gx, gy = np.meshgrid(xs, ys)
+            inside = MplPath(poly).contains_points(np.column_stack((gx.ravel(), gy.ravel())))
+            mask |= inside.reshape(mask.shape)
+    mask = ndimage.binary_closing(mask, structure=np.ones((3, 3)), iterations=1) | mask
+    mask = ndimage.binary_fill_holes(mask)
+    rng = np.random.default_rng(seed + 1)
+    sub = feet[rng.choice(feet.shape[0], size=min(3000, feet.shape[0]), replace=False)]
+    return Region(
+        k=k, xs=xs, ys=ys, mask=mask, samples=int(feet.shape[0]),
+        heading=heading_range(k, robot=robot, start=start),
+        heading_sampled=(float(th.min()), float(th.max())), points=sub, phi=phi, r_max=r_max,
+    )
+
+
+@dataclass
+class HeatMap:
+    """Minimal number of SoW found by the planner over a grid of goals.
+
+    Attributes:
+        xs: grid x [m], shape (nx,).
+        ys: grid y [m], shape (ny,).
+        theta: goal heading of every cell [rad].
+        sow: SoW per cell, shape (ny, nx) (NaN = no plan).
+        ok: the plan passed its limit check, shape (ny, nx).
+        time_ms: planning time per cell [ms], shape (ny, nx).
+    """
+
+    xs: FloatArray
+    ys: FloatArray
+    theta: float
+    sow: FloatArray
+    ok: NDArray[np.bool_]
+    time_ms: FloatArray
+    errors: list[str] = field(default_factory=list)
+
+
+def grid_goals(
+    *, extent_m: float = 1.5, n: int = 9, theta: float = 0.0
+) -> tuple[FloatArray, FloatArray, list[tuple[float, float, float]]]:
+    """The goal grid of :func:`min_sow_grid`: ``n x n`` goals over ``[-extent, extent]^2`` [m]."""
+    xs = np.linspace(-extent_m, extent_m, n)
+    ys = np.linspace(-extent_m, extent_m, n)
+    goals = [(float(x), float(y), float(theta)) for y in ys for x in xs]
+    return xs, ys, goals
+
+
+def plan_sow_job(goal: tuple[float, float, float]) -> tuple[float, bool, float, str]:
+    """Plan one grid goal with ``f_B``: ``(SoW or NaN, check passed, time [ms], error)`` (worker)."""
+    import pivotgait
+
+    try:
+        p = pivotgait.plan(goal, energy=False)
+    except Exception as exc:
+        return math.nan, False, math.nan, f"{goal}: {type(exc).__name__}: {exc}"
+    return float(p.sow), not p.check(), p.time_ms, ""
+
+
+def min_sow_grid(
+    *, extent_m: float = 1.5, n: int = 9, theta: float = 0.0, mapper: Any = map
+) -> HeatMap:
+    """Minimal SoW the planner needs for each goal ``(x, y, theta)`` of a grid.
+
+    The planner searches k upward from a rigorous lower bound, so its SoW is the
+    smallest k at which it found a plan.
+
+    Args:
+        extent_m: half width of the square grid [m].
+        n: cells per side.
+        theta: goal heading [rad].
+        mapper: ``map``-like callable (e.g. an executor's ``map``) to plan in parallel.
+    """
+    xs, ys, goals = grid_goals(extent_m=extent_m, n=n, theta=theta)
+    res = list(mapper(plan_sow_job, goals))
+    return heatmap_from_results(xs, ys, theta, res)
+
+
+def heatmap_from_results(
+    xs: FloatArray, ys: FloatArray, theta: float, res: list[tuple[float, bool, float, str]]
+) -> HeatMap:
+    """Assemble a :class:`HeatMap` from :func:`plan_sow_job` results in grid order."""
+    shape = (ys.size, xs.size)
+    sow = np.array([r[0] for r in res], dtype=float).reshape(shape)
+    ok = np.array([r[1] for r in res], dtype=bool).reshape(shape)
+    tms = np.array([r[2] for r in res], dtype=float).reshape(shape)
+    return HeatMap(xs=xs, ys=ys, theta=theta, sow=sow, ok=ok, time_ms=tms, errors=[r[3] for r in res if r[3]])
+
+
+_K_COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
+
+
+def plot_regions(
+    regions: list[Region], *, robot: Robot = HRP2, start: tuple[float, ...] = DEFAULT_START
+) -> Any:
+    """Filled k-step reachable regions with their boundaries, largest k at the back."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Polygon
+
+    from .footsteps import Footstep
+    from .plot import LEFT_COLOR, RIGHT_COLOR, new_figure
+
+    fig = new_figure(width_in=7.5, height_in=7.2)
+    ax = fig.add_subplot()
+    handles: list[Any] = []
+    for reg in sorted(regions, key=lambda r: -r.k):
+        col = _K_COLORS[(reg.k - 1) % len(_K_COLORS)]
+        m = reg.mask.astype(float)
+        ax.contourf(reg.xs, reg.ys, m, levels=[0.5, 1.5], colors=[col], alpha=0.30)
+        ax.contour(reg.xs, reg.ys, m, levels=[0.5], colors=[col], linewidths=1.4)
+        lo, hi = (math.degrees(v) for v in reg.heading)
+        handles.append(
+            Patch(
+                facecolor=col, alpha=0.45, edgecolor=col,
+                label=f"k = {reg.k}: {reg.area_m2:.2f} m², θ^k in [{lo:.0f}°, {hi:.0f}°]",
+            )
+        )
+    q0 = np.asarray(start, dtype=float)
+    A = q0[:2]
+    B = A + q0[3] * np.array([math.cos(q0[2]), math.sin(q0[2])])
+    yaw = q0[2] + math.pi / 2
+    for side, pt, colr in (("left", A, LEFT_COLOR), ("right", B, RIGHT_COLOR)):
+        f = Footstep(side, float(pt[0]), float(pt[1]), yaw)  # type: ignore[arg-type]
+        ax.add_patch(
+            Polygon(
+                f.corners(length_m=robot.sole_length_m, width_m=robot.sole_width_m), closed=True,
+                facecolor="white", alpha=0.9, edgecolor=colr, lw=1.2, zorder=5,
+            )
+        )
+    handles.append(Line2D([], [], color=LEFT_COLOR, lw=1.2, label="initial left sole"))
+    handles.append(Line2D([], [], color=RIGHT_COLOR, lw=1.2, label="initial right sole"))
+    ax.set_aspect("equal")
+    big = max(regions, key=lambda r: r.k)
+    jj, ii = np.nonzero(big.mask)
+    if ii.size:
+        pad = 0.15
+        ax.set_xlim(big.xs[ii.min()] - pad, big.xs[ii.max()] + pad)
+        ax.set_ylim(big.ys[jj.min()] - pad, big.ys[jj.max()] + pad)
+    ax.set_xlabel("x of the final left foot [m]")
+    ax.set_ylabel("y of the final left foot [m]")
+    ax.grid(True, lw=0.3)
+    ax.legend(
+        handles=handles, loc="lower left", fontsize=7.5,
+        title="k SoW: area, heading range", title_fontsize=7.5, framealpha=0.9,
+    )
+    n = sum(r.samples for r in regions)
+    ax.set_title(
+        "k-step reachable regions of the left foot from (0, 0, 0, 0.19 m, 0.19 m)\n"
+        f"HRP-2 limits + sole clearance, final feet parallel, heading free; {n:,} sampled valid plans",
+        fontsize=9,
+    )
+    return fig
+
+
+def plot_heatmap(hm: HeatMap, regions: list[Region] | None = None) -> Any:
+    """Heat map of the planner's SoW per goal, with the traced region boundaries on top."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    from .plot import new_figure
+
+    fig = new_figure(width_in=7.5, height_in=6.5)
+    ax = fig.add_subplot()
+    finite = hm.sow[np.isfinite(hm.sow)]
+    kmax = int(finite.max()) if finite.size else 1
+    levels = np.arange(0.5, kmax + 1.5)
+    import matplotlib
+
+    base = matplotlib.colormaps["viridis"].resampled(kmax)
+    cmap = ListedColormap(base(np.arange(kmax)))
+    norm = BoundaryNorm(levels, cmap.N)
+    dx = hm.xs[1] - hm.xs[0] if hm.xs.size > 1 else 1.0
+    dy = hm.ys[1] - hm.ys[0] if hm.ys.size > 1 else 1.0
+    im = ax.pcolormesh(
+        np.append(hm.xs - dx / 2, hm.xs[-1] + dx / 2), np.append(hm.ys - dy / 2, hm.ys[-1] + dy / 2),
+        np.ma.masked_invalid(hm.sow), cmap=cmap, norm=norm, shading="flat",
+    )
+    for j, y in enumerate(hm.ys):
+        for i, x in enumerate(hm.xs):
+            v = hm.sow[j, i]
+            txt = "–" if not np.isfinite(v) else f"{int(v)}" + ("" if hm.ok[j, i] else "!")
+            ax.text(x, y, txt, ha="center", va="center", fontsize=7, color="white" if v < 0.6 * kmax else "black")
+    if regions:
+        from matplotlib.lines import Line2D
+
+        hs: list[Any] = []
+        for reg in regions:
+            col = _K_COLORS[(reg.k - 1) % len(_K_COLORS)]
+            ax.contour(reg.xs, reg.ys, reg.mask.astype(float), levels=[0.5], colors=[col], linewidths=1.3)
+            hs.append(Line2D([], [], color=col, lw=1.3, label=f"k = {reg.k} region (θ free)"))
+        ax.legend(handles=hs, loc="upper left", fontsize=7, framealpha=0.85)
+    cb = fig.colorbar(im, ax=ax, ticks=np.arange(1, kmax + 1))
+    cb.set_label("minimal SoW found by the planner [-]")
+    ax.plot([0.0], [0.0], "w*", ms=10, mec="k")
+    ax.set_aspect("equal")
+    ax.set_xlabel("goal x of the left foot [m]")
+    ax.set_ylabel("goal y of the left foot [m]")
+    ax.set_title(
+        f"Minimal SoW per goal (x, y, θ = {hm.theta:g} rad), f_B planner; ★ = initial left foot",
+        fontsize=9,
+    )
+    return fig

@@ -1,0 +1,182 @@
+"""From a goal to a simulated walk, and the table of the closing note (issue 6).
+
+``python -m pivotgait.walk.evaluate --out DIR`` plans the paper's targets A
+(1, 1, 0) and B (1, 1, pi, turning clockwise) and 20 random goals within 2 m
+for the TALOS profile, turns each plan into a walking pattern, solves the
+whole-body IK, computes the multibody ZMP, plays it in MuJoCo, and writes
+``walks.json`` and ``walks.md`` (one row per goal). ``--ablation`` also plays
+every walk without the stabiliser, without the feed-forward torques, and
+without both. Needs the ``[sim]`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InfeasibleError, InputError
+from ..robot import Robot, load_robot
+from .dynamics import multibody_zmp
+from .humanoid import Humanoid, load_talos, solve_walk_ik
+from .mujoco_sim import simulate
+from .pattern import walking_pattern
+
+__all__ = ["GOALS_AB", "ControllerConfig", "random_goals", "run_goal", "talos_profile"]
+
+GOALS_AB: dict[str, tuple[tuple[float, float, float], str | None]] = {
+    "A": ((1.0, 1.0, 0.0), None),
+    "B": ((1.0, 1.0, math.pi), "cw"),
+}
+"""The paper's targets A and B ``(x, y, theta)`` [m, m, rad] and their turn."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """A playback configuration (see :func:`pivotgait.walk.mujoco_sim.simulate`)."""
+
+    name: str
+    feedforward: bool = True
+    stabilize: bool = True
+
+
+CONFIGS = (
+    ControllerConfig("ff+stab"),
+    ControllerConfig("ff only", stabilize=False),
+    ControllerConfig("stab only", feedforward=False),
+    ControllerConfig("pd only", feedforward=False, stabilize=False),
+)
+
+
+def talos_profile() -> Robot:
+    """The packaged TALOS profile (``pivotgait/data/talos.toml``)."""
+    res = resources.files("pivotgait") / "data" / "talos.toml"
+    with resources.as_file(res) as p:
+        return load_robot(p)
+
+
+def random_goals(n: int, *, radius_m: float = 2.0, seed: int = 6) -> list[tuple[float, float, float]]:
+    """``n`` goals uniform in a disc of ``radius_m`` [m] with uniform headings [rad]."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        r = radius_m * math.sqrt(rng.uniform(0.04, 1.0))
+        a = rng.uniform(-math.pi, math.pi)
+        out.append((r * math.cos(a), r * math.sin(a), float(rng.uniform(-math.pi, math.pi))))
+    return out
+
+
+def run_goal(
+    hum: Humanoid,
+    robot: Robot,
+    goal: Sequence[float],
+    *,
+    turn: str | None = None,
+    configs: Sequence[ControllerConfig] = CONFIGS[:1],
+) -> dict[str, Any]:
+    """Plan, pattern, IK, multibody ZMP and MuJoCo playback of one goal.
+
+    Returns:
+        A flat record (plan SoW, walk time, ZMP margins, IK errors, per
+        configuration: fell, final position and heading error vs the plan).
+    """
+    from .. import plan as plan_fn
+
+    rec: dict[str, Any] = {"goal": [float(g) for g in goal], "turn": turn}
+    t0 = time.perf_counter()
+    start = (0.0, 0.0, 0.0, robot.l_min_m, robot.l_min_m)
+    try:
+        p = plan_fn(goal, start=start, robot=robot, turn=turn)
+    except (InfeasibleError, InputError) as exc:
+        rec["error"] = f"plan: {exc}"
+        return rec
+    rec["sow"] = int(p.sow)
+    rec["plan_goal_error"] = float(p.goal_error)
+    pat = walking_pattern(p.footsteps, robot=robot)
+    chk = pat.check()
+    rec["walk_time_s"] = pat.duration_s
+    rec["zmp_margin_lipm_m"] = chk.zmp_margin_m
+    try:
+        ik = solve_walk_ik(hum, pat)
+    except InputError as exc:
+        rec["error"] = f"ik: {exc}"
+        return rec
+    s = ik.summary(hum)
+    rec.update({f"ik_{k}": v for k, v in s.items()})
+    mz = multibody_zmp(hum, ik, pat)
+    rec["zmp_margin_multibody_m"] = mz.margin_min_m
+    for cfg in configs:
+        r = simulate(hum, pat, ik, feedforward=cfg.feedforward, stabilize=cfg.stabilize)
+        rs = r.summary()
+        rec[cfg.name] = {k: (bool(v) if isinstance(v, bool) else float(v)) for k, v in rs.items()}
+    rec["time_s"] = time.perf_counter() - t0
+    return rec
+
+
+def _fmt_row(label: str, rec: dict[str, Any], cfg: str) -> str:
+    g = rec["goal"]
+    goal = f"({g[0]:.2f}, {g[1]:.2f}, {math.degrees(g[2]):.0f}°)"
+    if "error" in rec:
+        return f"| {label} | {goal} | – | – | – | – | – | {rec['error'][:60]} | – | – |"
+    sim = rec[cfg]
+    fell = "**fell**" if sim["fell"] else "no"
+    return (
+        f"| {label} | {goal} | {rec['sow']} | {rec['walk_time_s']:.1f} | "
+        f"{1000 * rec['zmp_margin_lipm_m']:.1f} | {1000 * rec['zmp_margin_multibody_m']:.1f} | "
+        f"{1000 * rec['ik_foot_error_max_m']:.4f} | {fell} | "
+        f"{1000 * sim['final_position_error_m']:.1f} | "
+        f"{math.degrees(sim['final_heading_error_rad']):.2f} |"
+    )
+
+
+def table(records: list[tuple[str, dict[str, Any]]], cfg: str) -> str:
+    """Markdown table of the records for one controller configuration."""
+    head = (
+        f"Controller: {cfg}\n\n"
+        "| goal | (x, y, θ) | SoW | walk [s] | ZMP margin LIPM [mm] | ZMP margin multibody [mm] | "
+        "IK foot err [mm] | fell | final pos err [mm] | final heading err [°] |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
+    )
+    return "\n".join([head, *(_fmt_row(lbl, rec, cfg) for lbl, rec in records)])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: see the module docstring."""
+    ap = argparse.ArgumentParser(prog="python -m pivotgait.walk.evaluate")
+    ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--n-random", type=int, default=20)
+    ap.add_argument("--ablation", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = talos_profile()
+    hum = load_talos()
+    configs = CONFIGS if args.ablation else CONFIGS[:1]
+    jobs: list[tuple[str, tuple[float, float, float], str | None]] = [
+        (k, g, t) for k, (g, t) in GOALS_AB.items()
+    ]
+    jobs += [(f"R{i + 1}", g, None) for i, g in enumerate(random_goals(args.n_random))]
+    records: list[tuple[str, dict[str, Any]]] = []
+    for label, goal, turn in jobs:
+        rec = run_goal(hum, robot, goal, turn=turn, configs=configs)
+        records.append((label, rec))
+        print(label, json.dumps(rec), flush=True)
+        (out / "walks.json").write_text(
+            json.dumps({lbl: r for lbl, r in records}, indent=1, allow_nan=True) + "\n"
+        )
+    md = "\n\n".join(table(records, c.name) for c in configs)
+    (out / "walks.md").write_text(md + "\n")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
