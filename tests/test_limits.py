@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import rect_distance, _rect
+from conftest import _rect, rect_distance
 from pivotgait.footsteps import Footstep
 from pivotgait.limits import check_footsteps, sat_gap, sole_distance
 from pivotgait.robot import HRP2
@@ -40,7 +40,7 @@ def test_sat_gap_gradient():
         x = np.concatenate((rng.uniform(-0.1, 0.1, 2), rng.uniform(-1, 1, 1), rng.uniform(0.1, 0.3, 2) * rng.choice([-1, 1], 2), rng.uniform(-1, 1, 1)))
         def f(v):
             return sat_gap(v[None, 0:2], v[2:3], v[None, 3:5], v[5:6], half_length_m=L / 2, half_width_m=W / 2)
-        g0, gr = f(x)
+        _, gr = f(x)
         eps = 1e-7
         for i in range(6):
             e = np.zeros(6)

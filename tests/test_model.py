@@ -8,7 +8,15 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pivotgait.model import Chain, chain_from_inputs, eq2_residual, goal_jacobian, inputs_from_chain, rollout, step
+from pivotgait.model import (
+    Chain,
+    chain_from_inputs,
+    eq2_residual,
+    goal_jacobian,
+    inputs_from_chain,
+    rollout,
+    step,
+)
 
 angles = st.floats(-2.0, 2.0)
 lengths = st.floats(0.19, 0.27)

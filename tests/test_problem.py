@@ -47,8 +47,8 @@ def test_clearance_and_objective_derivatives(stance):
     prob = _prob(k=3, final_stance=stance)
     rng = np.random.default_rng(1)
     z = _z(prob, rng)
-    gap, J = prob.clearance(z)
-    V, g, H = prob.objective_value(z)
+    _, J = prob.clearance(z)
+    _, g, H = prob.objective_value(z)
     eps = 1e-7
     for i in range(prob.n):
         e = np.zeros(prob.n)

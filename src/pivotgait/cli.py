@@ -57,22 +57,37 @@ def _positive(text: str) -> float:
 
 
 def _add_plan_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--start", nargs=5, type=_number, metavar=("X", "Y", "THETA", "L1", "L2"),
-                   help="initial state [m m rad m m] (default 0 0 0 0.19 0.19)")
+    p.add_argument(
+        "--start",
+        nargs=5,
+        type=_number,
+        metavar=("X", "Y", "THETA", "L1", "L2"),
+        help="initial state [m m rad m m] (default 0 0 0 0.19 0.19)",
+    )
     p.add_argument("--robot", default="hrp2", help="built-in profile name (hrp2) or a TOML file")
-    p.add_argument("--method", choices=("sqp", "paper"), default="sqp",
-                   help="sqp: exact and fast (default); paper: Fig. 4 literally")
+    p.add_argument(
+        "--method",
+        choices=("sqp", "paper"),
+        default="sqp",
+        help="sqp: exact and fast (default); paper: Fig. 4 literally",
+    )
     p.add_argument("--no-energy", action="store_true", help="do not optimise the energy A' (f_B only)")
     p.add_argument("--turn", choices=("cw", "ccw"), help="commanded turning direction of the first stage")
     p.add_argument("--final-stance", choices=("parallel", "free"), default="parallel")
     p.add_argument("--k-max", type=_int_ge1, help="largest number of SoW to try")
-    p.add_argument("--max-distance", type=_positive, default=10.0,
-                   help="refuse goals farther than this from the start [m] (default 10)")
+    p.add_argument(
+        "--max-distance",
+        type=_positive,
+        default=10.0,
+        help="refuse goals farther than this from the start [m] (default 10)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pivotgait``."""
-    parser = _Parser(prog="pivotgait", description="Footstep planning for biped humanoids (pivoting telescopic segment).")
+    parser = _Parser(
+        prog="pivotgait", description="Footstep planning for biped humanoids (pivoting telescopic segment)."
+    )
     parser.add_argument("--version", action="version", version="pivotgait 0.1.0")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -124,14 +139,17 @@ def _print_plan(plan: Any) -> None:
     from rich.table import Table
 
     con = Console()
-    t = Table(title=f"pivotgait plan: {plan.sow} SoW to ({plan.goal[0]:g}, {plan.goal[1]:g}, {plan.goal[2]:g})")
+    t = Table(
+        title=f"pivotgait plan: {plan.sow} SoW to ({plan.goal[0]:g}, {plan.goal[1]:g}, {plan.goal[2]:g})"
+    )
     for col in ("#", "side", "x [m]", "y [m]", "yaw [rad]"):
         t.add_column(col, justify="right")
     for i, side, x, y, yaw in plan.summary_rows():
         t.add_row(str(i), side, f"{x:.4f}", f"{y:.4f}", f"{yaw:.4f}")
     con.print(t)
     con.print(
-        f"goal error {plan.goal_error:.2e}  A = {plan.energy_A:.1f} N s  A' = {plan.energy_A_prime:.1f} N^2 s  "
+        f"goal error {plan.goal_error:.2e}  A = {plan.energy_A:.1f} N s  "
+        f"A' = {plan.energy_A_prime:.1f} N^2 s  "
         f"iterations {plan.iterations}  time {plan.time_ms:.1f} ms  robot {plan.robot.name}  "
         f"limits: {'ok' if not plan.check() else 'VIOLATED'}"
     )
@@ -167,7 +185,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     from .batch import run_batch
 
     kw = _plan_kwargs(args)
-    summary = run_batch(args.goals, args.out, workers=args.workers, scheduler=args.scheduler, progress=True, **kw)
+    summary = run_batch(
+        args.goals, args.out, workers=args.workers, scheduler=args.scheduler, progress=True, **kw
+    )
     print(summary, file=sys.stderr)
     return EXIT_OK
 
@@ -202,7 +222,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pivotgait: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except OSError as exc:
-        print(f"pivotgait: error: {exc.strerror or exc}: {getattr(exc, 'filename', '') or ''}", file=sys.stderr)
+        print(
+            f"pivotgait: error: {exc.strerror or exc}: {getattr(exc, 'filename', '') or ''}", file=sys.stderr
+        )
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("pivotgait: interrupted", file=sys.stderr)

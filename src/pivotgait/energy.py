@@ -103,9 +103,7 @@ def swing_integrals(robot: Robot, *, variant: Variant = "solved") -> SwingIntegr
     bb = P * P * iss
     ab = P * (ics - Q * iss)
     M, g = robot.mass_kg, robot.gravity_mps2
-    return SwingIntegrals(
-        static=M * M * g * g * T, scale=M * M / tc**4, aa=aa, bb=bb, ab=ab, P=P, Q=Q
-    )
+    return SwingIntegrals(static=M * M * g * g * T, scale=M * M / tc**4, aa=aa, bb=bb, ab=ab, P=P, Q=Q)
 
 
 def swing_rho_prime(
@@ -134,14 +132,17 @@ def swing_rho_prime(
     c, s = np.cos(uu), np.sin(uu)
     dyn = a * a * it.aa + b * b * it.bb + 2 * a * b * c * it.ab
     rho = it.static + it.scale * dyn
-    grad = np.stack(
-        [
-            2 * a * it.aa + 2 * b * c * it.ab,
-            2 * b * it.bb + 2 * a * c * it.ab,
-            -2 * a * b * s * it.ab,
-        ],
-        axis=-1,
-    ) * it.scale
+    grad = (
+        np.stack(
+            [
+                2 * a * it.aa + 2 * b * c * it.ab,
+                2 * b * it.bb + 2 * a * c * it.ab,
+                -2 * a * b * s * it.ab,
+            ],
+            axis=-1,
+        )
+        * it.scale
+    )
     shape = np.broadcast(a, b, uu).shape
     H = np.empty((*shape, 3, 3))
     H[..., 0, 0] = 2 * it.aa
@@ -178,9 +179,7 @@ def com_path(
     return a[:, None] * np.asarray(p0, dtype=float) + b[:, None] * np.asarray(pT, dtype=float)
 
 
-def swing_rho(
-    L1: float, L2: float, u: float, *, robot: Robot, variant: Variant = "solved"
-) -> float:
+def swing_rho(L1: float, L2: float, u: float, *, robot: Robot, variant: Variant = "solved") -> float:
     """Eq. 9's ``rho = int_0^T f(t) dt`` of one single support [N s], by Gauss-Legendre quadrature."""
     T = robot.t_single_s
     t = 0.5 * T * (_GL_X + 1.0)

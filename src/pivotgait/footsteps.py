@@ -72,9 +72,7 @@ class Footstep:
         return sole_corners(self.x, self.y, self.yaw, length_m=length_m, width_m=width_m)
 
 
-def sole_corners(
-    x: float, y: float, yaw: float, *, length_m: float, width_m: float
-) -> NDArray[np.float64]:
+def sole_corners(x: float, y: float, yaw: float, *, length_m: float, width_m: float) -> NDArray[np.float64]:
     """Corners of a sole rectangle centred at (x, y) [m] with toe heading ``yaw`` [rad]."""
     c, s = math.cos(yaw), math.sin(yaw)
     a, b = length_m / 2, width_m / 2

@@ -74,14 +74,14 @@ def initial_guess(prob: Problem, *, shape: str = "line", backward: bool = False)
     k = prob.k
     centres, sig = _stances(prob, shape, backward)
     x0, y0, th0, l10, _ = prob.start
-    l = prob.l_desired
+    l_mid = prob.l_desired
     feet = np.empty((2 * k + 2, 2))
     feet[0] = (x0, y0)
     feet[1] = (x0 + l10 * math.cos(th0), y0 + l10 * math.sin(th0))
     for t in range(1, k + 1):
         e = np.array([math.cos(sig[t]), math.sin(sig[t])])
-        feet[2 * t] = centres[t] - 0.5 * l * e
-        feet[2 * t + 1] = centres[t] + 0.5 * l * e
+        feet[2 * t] = centres[t] - 0.5 * l_mid * e
+        feet[2 * t + 1] = centres[t] + 0.5 * l_mid * e
     feet[2 * k] = prob.goal[:2]
     # segment angles (left -> right) and lengths from the footsteps
     seg = np.diff(feet, axis=0)

@@ -160,9 +160,7 @@ class Violation:
         return f"{self.limit} at footstep {self.index}: {self.value:.6g} outside {self.bound}"
 
 
-def check_footsteps(
-    footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-6
-) -> list[Violation]:
+def check_footsteps(footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-6) -> list[Violation]:
     """Check every consecutive pair of footsteps against the robot's limits.
 
     Pair ``(m - 1, m)`` for ``m >= 2`` is (support, swing). The initial pair is checked
@@ -177,9 +175,7 @@ def check_footsteps(
             continue
         dist = math.hypot(sw.x - sup.x, sw.y - sup.y)
         if not (robot.l_min_m - tol <= dist <= robot.l_max_m + tol):
-            out.append(
-                Violation("distance", m, dist, f"[{robot.l_min_m}, {robot.l_max_m}] m")
-            )
+            out.append(Violation("distance", m, dist, f"[{robot.l_min_m}, {robot.l_max_m}] m"))
         gap = sole_distance(sup, sw, robot=robot)
         if gap < robot.clearance_m - tol:
             out.append(Violation("clearance", m, gap, f">= {robot.clearance_m} m"))

@@ -108,7 +108,7 @@ class Chain:
         feet: footstep positions ``F_0 .. F_{2k+1}`` [m], shape (2k + 2, 2).
     """
 
-    __slots__ = ("dirs", "feet", "k", "lam", "n_seg", "pivots", "sign", "sigma", "w")
+    __slots__ = ("dirs", "feet", "k", "lam", "n_seg", "pivots", "sigma", "sign", "w")
 
     def __init__(self, start: ArrayLike, pivots: ArrayLike, lengths: ArrayLike) -> None:
         x0, y0, th0, l10 = (float(v) for v in np.asarray(start, dtype=float)[:4])

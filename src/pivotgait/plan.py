@@ -100,7 +100,9 @@ class Plan:
         for k, (ua, ub, _, _) in enumerate(self.inputs):
             for name, val in (("uA", ua), ("uB", ub)):
                 if abs(val) > pmax + tol:
-                    out.append(Violation(f"pivot_{name}", 2 * k + 2, float(val), f"[-{pmax:.6g}, {pmax:.6g}] rad"))
+                    out.append(
+                        Violation(f"pivot_{name}", 2 * k + 2, float(val), f"[-{pmax:.6g}, {pmax:.6g}] rad")
+                    )
         err = self.goal_residual()
         if err > GOAL_TOL:
             out.append(Violation("goal", -1, err, f"<= {GOAL_TOL}"))
@@ -114,9 +116,7 @@ class Plan:
         L, R = self.footsteps[-2], self.footsteps[-1]
         theta = math.atan2(R.y - L.y, R.x - L.x)
         return math.sqrt(
-            (L.x - self.goal[0]) ** 2
-            + (L.y - self.goal[1]) ** 2
-            + wrap_angle(theta - self.goal[2]) ** 2
+            (L.x - self.goal[0]) ** 2 + (L.y - self.goal[1]) ** 2 + wrap_angle(theta - self.goal[2]) ** 2
         )
 
     @property

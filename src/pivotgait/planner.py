@@ -105,8 +105,10 @@ def k_bounds(
     D = float(np.linalg.norm(cd - c0))
     k_eq5 = max(1, math.ceil(D / (2 * robot.step_lx_m) - 1e-12))
     dist = math.hypot(xd - x0, yd - y0)
-    k_dist = 1 if dist <= robot.first_chord_m else 1 + math.ceil(
-        (dist - robot.first_chord_m) / robot.max_chord_m - 1e-12
+    k_dist = (
+        1
+        if dist <= robot.first_chord_m
+        else 1 + math.ceil((dist - robot.first_chord_m) / robot.max_chord_m - 1e-12)
     )
     k_yaw = 1
     if final_stance == "parallel":
@@ -184,8 +186,10 @@ def plan(
         raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
     if not isinstance(energy, (bool, np.bool_)):
         raise InputError(f"energy must be True or False, got {energy!r}")
-    if isinstance(max_distance_m, bool) or not isinstance(max_distance_m, (int, float)) or not (
-        math.isfinite(max_distance_m) and max_distance_m > 0
+    if (
+        isinstance(max_distance_m, bool)
+        or not isinstance(max_distance_m, (int, float))
+        or not (math.isfinite(max_distance_m) and max_distance_m > 0)
     ):
         raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
     validate_start(q0, rob)
@@ -212,10 +216,7 @@ def plan(
         k_hi = int(k_max)
     # the paper (Sec. III-E) commands the turn through the desired inputs of Eq. 27 only;
     # the default method makes it a constraint and then walks forward
-    if forward is None:
-        fwd = turn_t is not None and meth == "sqp"
-    else:
-        fwd = bool(forward)
+    fwd = (turn_t is not None and meth == "sqp") if forward is None else bool(forward)
     k_first = k_eq5 if meth == "paper" else k_lb
     attempts: list[Attempt] = []
     for k in range(1, min(k_first, k_hi + 1)):
@@ -230,8 +231,16 @@ def plan(
     best_err = math.inf
     for k in range(k_first, k_hi + 1):
         prob = Problem(
-            robot=rob, start=q0, goal=g_branch, k=k, objective=obj, energy=bool(energy),
-            turn=turn_t, final_stance=stance, forward=fwd, turn_constraint=meth == "sqp",
+            robot=rob,
+            start=q0,
+            goal=g_branch,
+            k=k,
+            objective=obj,
+            energy=bool(energy),
+            turn=turn_t,
+            final_stance=stance,
+            forward=fwd,
+            turn_constraint=meth == "sqp",
         )
         sol, tried = _solve_k(prob, meth, record=record)
         iterations += sum(s.iterations for s in tried)

@@ -301,8 +301,12 @@ class Problem:
         F = ch.feet
         r = self.robot
         gap, gg = sat_gap(
-            F[1:-1], yaw[1:-1], F[2:], yaw[2:],
-            half_length_m=r.sole_length_m / 2, half_width_m=r.sole_width_m / 2,
+            F[1:-1],
+            yaw[1:-1],
+            F[2:],
+            yaw[2:],
+            half_length_m=r.sole_length_m / 2,
+            half_width_m=r.sole_width_m / 2,
         )
         # d feet / d z
         dF = np.zeros((self.n_feet, 2, self.n))
@@ -323,8 +327,12 @@ class Problem:
         F = ch.feet
         r = self.robot
         return sat_gap(
-            F[1:-1], yaw[1:-1], F[2:], yaw[2:],
-            half_length_m=r.sole_length_m / 2, half_width_m=r.sole_width_m / 2,
+            F[1:-1],
+            yaw[1:-1],
+            F[2:],
+            yaw[2:],
+            half_length_m=r.sole_length_m / 2,
+            half_width_m=r.sole_width_m / 2,
         )[0]
 
     # -- helpers --------------------------------------------------------------------

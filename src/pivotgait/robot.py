@@ -150,9 +150,7 @@ def _validate(robot: Robot) -> None:
     for name, (lo, hi) in _LIMITS.items():
         value = getattr(robot, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ProfileError(
-                f"robot field '{name}' must be a number, got {type(value).__name__} {value!r}"
-            )
+            raise ProfileError(f"robot field '{name}' must be a number, got {type(value).__name__} {value!r}")
         if not math.isfinite(value) or not (lo < value <= hi):
             lo_txt = "0" if lo == -1e-12 else f"{lo:g}"
             op = "<=" if lo == -1e-12 else "<"
@@ -273,7 +271,5 @@ def get_robot(spec: Robot | str | Path | None) -> Robot:
             return BUILTIN[key.lower()]
         if key.lower().endswith(".toml") or Path(key).exists():
             return load_robot(key)
-        raise ProfileError(
-            f"unknown robot {key!r}; valid: {', '.join(BUILTIN)} or a path to a .toml profile"
-        )
+        raise ProfileError(f"unknown robot {key!r}; valid: {', '.join(BUILTIN)} or a path to a .toml profile")
     raise ProfileError(f"robot must be a Robot, a name or a path, got {type(spec).__name__}")

@@ -81,9 +81,7 @@ def _penalty(prob: Problem, z: FloatArray, margin: float) -> tuple[float, FloatA
     v_c = np.maximum(0.0, prob.robot.clearance_m + margin - gap)
     P += float((v_c**2).sum())
     g -= 2 * Jg.T @ v_c
-    worst = max(
-        float(v_lin.max()) if v_lin.size else 0.0, float(lo.max()), float(hi.max()), float(v_c.max())
-    )
+    worst = max(float(v_lin.max()) if v_lin.size else 0.0, float(lo.max()), float(hi.max()), float(v_c.max()))
     return P, g, worst - margin
 
 
@@ -134,7 +132,7 @@ def solve(
         e = prob.goal - ch.goal()
         err = float(np.linalg.norm(e))
         _, gV, _ = prob.objective_value(z)
-        P, gP, worst = _penalty(prob, z, margin)
+        _, gP, worst = _penalty(prob, z, margin)
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))

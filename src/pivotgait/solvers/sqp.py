@@ -96,7 +96,7 @@ def solve(
     sense_soft = sense.copy()
     sense_soft[n : n + 3] = _SENSE_EQ_SOFT
     sense_soft[n + 3 + n_lin :] = 8  # clearance rows elastic too
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
         ch = prob.chain(z)
         r, Jr = prob.goal_residual(z, ch)
         V, g, H = prob.objective_value(z)
@@ -135,7 +135,7 @@ def solve(
         for _ in range(12):
             zt = z + alpha * d
             phi, _, _ = _merit(prob, zt, nu)
-            if phi <= phi0 + 1e-4 * alpha * min(pred, 0.0) or alpha < 1e-3 and phi <= phi0:
+            if phi <= phi0 + 1e-4 * alpha * min(pred, 0.0) or (alpha < 1e-3 and phi <= phi0):
                 accepted = True
                 break
             alpha *= 0.5
@@ -153,9 +153,7 @@ def solve(
                 status = "infeasible"
                 break
         best_res = min(best_res, res)
-        if step < 1e-9 or (
-            step < 1e-7 and res < goal_tol and abs(float(g @ d)) < 1e-12 * (1 + abs(V))
-        ):
+        if step < 1e-9 or (step < 1e-7 and res < goal_tol and abs(float(g @ d)) < 1e-12 * (1 + abs(V))):
             viol = prob.violations(z)
             if viol["goal"] < goal_tol and max(viol["clearance"], viol["linear"]) < 1e-9:
                 status = "solved"
@@ -164,13 +162,13 @@ def solve(
                 status = "infeasible"
                 break
     viol = prob.violations(z)
-    ok = viol["goal"] <= max(goal_tol, 1e-7) and max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8
-    if ok and status != "solved":
-        status = "solved" if status == "max_iter" else status
-    if not ok and status == "solved":
-        status = "limit"
+    ok = viol["goal"] <= max(goal_tol, 1e-7) and (
+        max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8
+    )
     if ok:
         status = "solved"
+    elif status == "solved":
+        status = "limit"
     if record:
         B, Ap, _ = prob.objective_terms(z)
         history.append((B, Ap))
