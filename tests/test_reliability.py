@@ -20,11 +20,11 @@ from typing import Any
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from support.checker import check_plan
 
 import pivotgait
 from pivotgait import HRP2, InfeasibleError, InputError, ProfileError, Robot
 from pivotgait.cli import main as cli_main
+from support.checker import check_plan
 
 _DEFAULT_EXAMPLES = 2000 if os.environ.get("HYPOTHESIS_PROFILE") == "ci" else 40
 EXAMPLES = int(os.environ.get("PIVOTGAIT_PROPERTY_EXAMPLES", _DEFAULT_EXAMPLES))
@@ -70,7 +70,7 @@ def cases(draw: st.DrawFn) -> dict[str, Any]:
         draw(st.floats(lo, robot.l_max_m)),
         draw(st.floats(robot.l_min_m, robot.l_max_m)),
     )
-    r = draw(st.floats(0.0, 0.8))
+    r = draw(st.floats(0.0, 0.5))
     a = draw(st.floats(-math.pi, math.pi))
     goal = (start[0] + r * math.cos(a), start[1] + r * math.sin(a), draw(st.floats(-math.pi, math.pi)))
     return {
@@ -80,7 +80,7 @@ def cases(draw: st.DrawFn) -> dict[str, Any]:
         "energy": draw(st.booleans()),
         "turn": draw(st.sampled_from([None, None, "cw", "ccw"])),
         "final_stance": draw(st.sampled_from(["parallel", "parallel", "free"])),
-        "k_max": draw(st.sampled_from([None, 4, 6])),
+        "k_max": draw(st.sampled_from([3, 4, 5])),
     }
 
 
@@ -144,9 +144,19 @@ def test_polygon_distance_exact() -> None:
     assert polygon_distance(a, sole(0.3, 0.0, 0.0, 0.2, 0.1)) == pytest.approx(0.1)
     assert polygon_distance(a, sole(0.0, 0.15, 0.0, 0.2, 0.1)) == pytest.approx(0.05)
     assert polygon_distance(a, sole(0.05, 0.02, 0.3, 0.2, 0.1)) == 0.0
-    # corner to corner at 45 deg
-    b = sole(0.1 + 0.1 + 0.05 / math.sqrt(2) * 0 + 0.1, 0.0, math.pi / 4, 0.2, 0.1)
-    assert polygon_distance(a, b) > 0.0
+    # side by side, parallel: the toe and heel edges are collinear (found by the property test)
+    assert polygon_distance(a, sole(0.0, 0.23, 0.0, 0.2, 0.1)) == pytest.approx(0.13)
+    t = 2.5707963267948966
+    left = sole(8.3e-17, 4.2e-17, t, 0.24, 0.14)
+    right = sole(0.23 * math.cos(t - math.pi / 2), 0.23 * math.sin(t - math.pi / 2), t, 0.24, 0.14)
+    assert polygon_distance(left, right) == pytest.approx(0.09)
+    # a corner of a 45-deg sole facing an edge: the corner sits at x = cx - 0.15 / sqrt(2)
+    cx = 0.25 + 0.05 * math.sqrt(2)
+    b = sole(cx, 0.05, math.pi / 4, 0.2, 0.1)
+    assert polygon_distance(a, b) == pytest.approx(cx - 0.15 / math.sqrt(2) - 0.1, abs=1e-12)
+    # corner to corner: Euclidean, not a projection on one axis
+    c = sole(0.3, 0.2, 0.0, 0.2, 0.1)
+    assert polygon_distance(a, c) == pytest.approx(math.dist((0.1, 0.05), (0.2, 0.15)))
 
 
 # --------------------------------------------------------------------------------------

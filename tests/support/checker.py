@@ -50,10 +50,14 @@ def _orient(p: Point, q: Point, r: Point) -> float:
     return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
 
 
-def _segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool:
+def _segments_cross(a: Point, b: Point, c: Point, d: Point, eps: float = 1e-14) -> bool:
+    """Proper crossing of two segments (touching and collinear overlap are left to the
+    vertex-to-edge distances, which are 0 there)."""
     d1, d2 = _orient(a, b, c), _orient(a, b, d)
     d3, d4 = _orient(c, d, a), _orient(c, d, b)
-    return (d1 * d2 <= 0.0) and (d3 * d4 <= 0.0) and not (d1 == d2 == 0.0)
+    return ((d1 > eps and d2 < -eps) or (d1 < -eps and d2 > eps)) and (
+        (d3 > eps and d4 < -eps) or (d3 < -eps and d4 > eps)
+    )
 
 
 def _contains(poly: Sequence[Point], p: Point) -> bool:
