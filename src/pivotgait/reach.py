@@ -73,6 +73,7 @@ class Region:
         points: a subsample of the final left feet [m], shape (m, 2).
         phi: directions of the traced rays [rad].
         r_max: far boundary along each ray from the midpoint of the initial feet [m].
+        ray_z: the decision vector found on each ray (None = none).
     """
 
     k: int
@@ -85,6 +86,7 @@ class Region:
     points: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     phi: FloatArray = field(default_factory=lambda: np.zeros(0))
     r_max: FloatArray = field(default_factory=lambda: np.zeros(0))
+    ray_z: list[FloatArray | None] = field(default_factory=list, repr=False)
 
     @property
     def cell_m(self) -> float:
@@ -290,14 +292,25 @@ _INF = 1e30
 
 
 def _ray_sqp(
-    prob: Problem, z0: FloatArray, centre: FloatArray, phi: float, *, iters: int = 30
-) -> tuple[float, FloatArray, bool]:
-    """Farthest valid final left foot on the ray ``centre + r (cos phi, sin phi)``, by SQP.
+    prob: Problem,
+    z0: FloatArray,
+    centre: FloatArray,
+    phi: float,
+    *,
+    iters: int = 30,
+    kappa: float = 3.0,
+) -> tuple[FloatArray, FloatArray, bool]:
+    """A valid plan whose final left foot lies far out along ``e = (cos phi, sin phi)`` from ``centre``.
 
-    ``max r = e . (F_2k - c)`` s.t. ``n . (F_2k - c) = 0``, the linear limits, the
-    bounds and the sole gaps (linearised), with the exact curvature of ``F_2k``
-    (Lagrangian Hessian made positive definite), a box trust region and an l1
-    merit. Returns ``(r [m], z, valid)``.
+    SQP on ``max e . d - kappa (n . d)^2`` with ``d = F_2k - centre`` and ``n`` normal
+    to ``e`` (the penalty keeps the point near the ray, so concave parts of the
+    boundary are found too), under the linear limits, the bounds and the sole
+    gaps (linearised); exact curvature of ``F_2k`` (made positive definite), a box
+    trust region and an l1 merit. Every accepted point is a valid plan, so the
+    answer need not lie exactly on the ray.
+
+    Returns:
+        ``(point [m], z, valid)``.
     """
     import daqp
 
@@ -310,105 +323,137 @@ def _ray_sqp(
     n_lin = prob.A_lin.shape[0]
     scale = np.ones(n)
     scale[prob.n_p : nz] = 0.1
-    sense = np.zeros(n + 1 + n_lin + 2 * prob.k, dtype=np.int32)
-    sense[n] = 5
+    sense = np.zeros(n + n_lin + 2 * prob.k, dtype=np.int32)
     soft = sense.copy()
-    soft[n] = 5 + 8
-    soft[n + 1 + n_lin :] = 8
-    mu_eq = 0.0
+    soft[n + n_lin :] = 8
     nu = 10.0
 
-    def evalz(z: FloatArray) -> tuple[float, float, Any]:
-        ch = prob.chain(z)
-        d = ch.feet[m] - centre
-        return float(e @ d), float(nrm @ d), ch
+    def fval(d: FloatArray) -> float:
+        return float(-(e @ d) + kappa * (nrm @ d) ** 2)
 
     def merit(z: FloatArray) -> float:
-        r, h, ch = evalz(z)
+        ch = prob.chain(z)
         gap = prob.clearance_only(z, ch)
         lin = prob.A_lin @ z - prob.b_lin
-        return -r + nu * (abs(h) + float(np.maximum(0.0, clr - gap).sum()) + float(np.maximum(0.0, lin).sum()))
+        return fval(ch.feet[m] - centre) + nu * (
+            float(np.maximum(0.0, clr - gap).sum()) + float(np.maximum(0.0, lin).sum())
+        )
 
     z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
     delta = 0.5
     phi0 = merit(z)
     for _ in range(iters):
-        r, h, ch = evalz(z)
+        ch = prob.chain(z)
+        d = ch.feet[m] - centre
         J = np.zeros((2, n))
         J[:, : prob.n_p] = ch.dfoot_dp(m)
         J[:, prob.n_p : nz] = ch.dfoot_dlam(m)
         gap, Jg = prob.clearance(z, ch)
+        s_n = float(nrm @ d)
+        Jn = nrm @ J
+        g = -(e @ J) + 2 * kappa * s_n * Jn
         H = np.zeros((n, n))
-        H[:nz, :nz] = ch.goal_position_hessian(-e + mu_eq * nrm) if m == prob.n_p else 0.0
+        if m == prob.n_p:
+            H[:nz, :nz] = ch.goal_position_hessian(-e + 2 * kappa * s_n * nrm)
+        H += 2 * kappa * np.outer(Jn, Jn)
         w, U = np.linalg.eigh(0.5 * (H + H.T))
         H = (U * np.maximum(w, 1e-3)) @ U.T
-        g = -(e @ J)
-        A = np.vstack(((nrm @ J)[None, :], prob.A_lin, Jg))
-        hi = np.concatenate((np.minimum(prob.ub - z, delta * scale), [-h], prob.b_lin - prob.A_lin @ z,
+        A = np.vstack((prob.A_lin, Jg))
+        hi = np.concatenate((np.minimum(prob.ub - z, delta * scale), prob.b_lin - prob.A_lin @ z,
                              np.full(2 * prob.k, _INF)))
-        lo = np.concatenate((np.maximum(prob.lb - z, -delta * scale), [-h], np.full(n_lin, -_INF), clr - gap))
-        d, _, flag, info = daqp.solve(H, g, A, hi, lo, sense)
+        lo = np.concatenate((np.maximum(prob.lb - z, -delta * scale), np.full(n_lin, -_INF), clr - gap))
+        step, _, flag, info = daqp.solve(H, g, A, hi, lo, sense)
         if flag < 0:
-            d, _, flag, info = daqp.solve(H, g, A, hi, lo, soft)
+            step, _, flag, info = daqp.solve(H, g, A, hi, lo, soft)
         elif info["lam"].size > n:
-            lam = np.asarray(info["lam"], dtype=float)
-            mu_eq = float(lam[n])
-            nu_new = 1.5 * float(np.abs(lam[n:]).max()) + 1.0
+            nu_new = 1.5 * float(np.abs(np.asarray(info["lam"])[n:]).max()) + 1.0
             if nu_new > nu:
                 nu = nu_new
                 phi0 = merit(z)
-        if flag < 0 or not np.all(np.isfinite(d)):
+        if flag < 0 or not np.all(np.isfinite(step)):
             break
-        zt = np.clip(z + d, prob.lb, prob.ub)
+        zt = np.clip(z + step, prob.lb, prob.ub)
         pt = merit(zt)
         if pt < phi0 - 1e-12:
-            step = float(np.abs(d / scale).max())
+            size = float(np.abs(step / scale).max())
             z, phi0 = zt, pt
-            if step > 0.9 * delta:
+            if size > 0.9 * delta:
                 delta = min(2 * delta, 1.0)
-            if step < 1e-9:
+            if size < 1e-7:
                 break
         else:
             delta *= 0.5
-            if delta < 1e-8:
+            if delta < 1e-6:
                 break
-    r, h, ch = evalz(z)
     v = prob.violations(z)
-    ok = abs(h) < 1e-7 and v["linear"] < 1e-7 and v["clearance"] < 1e-7 and r > 0
-    return r, z, ok
+    ok = v["linear"] < 1e-7 and v["clearance"] < 1e-7
+    return prob.chain(z).feet[m].copy(), z, ok
+
+
+def extend_in_place(z: FloatArray, k: int) -> FloatArray:
+    """The plan ``z`` of k SoW followed by one SoW in place: the same k + 1 SoW layout.
+
+    The extra swings pivot by 0 at the old segment length, so the feet land where
+    they stood; the old final feet become interior ones, whose bisector yaw needs
+    the adjustment ``w_2k / 2`` (left) and 0 (right) to keep them parallel.
+    """
+    n = 2 * k
+    p, lam, delta = z[:n], z[n : 2 * n], z[2 * n :]
+    p2 = np.concatenate((p, [0.0, 0.0]))
+    lam2 = np.concatenate((lam, [lam[-1], lam[-1]]))
+    d2 = np.concatenate((delta, [0.5 * p[-1], 0.0]))
+    return np.concatenate((p2, lam2, d2))
 
 
 def trace_far_boundary(
-    prob: Problem, centre: FloatArray, starts: FloatArray, start_dirs: FloatArray, *, rays: int = 36
-) -> tuple[FloatArray, FloatArray]:
-    """Far boundary ``r_max(phi)`` [m] of the region on ``rays`` rays from ``centre`` (NaN = no point).
+    prob: Problem,
+    centre: FloatArray,
+    starts: FloatArray,
+    start_dirs: FloatArray,
+    *,
+    rays: int = 36,
+    extra: list[FloatArray | None] | None = None,
+) -> tuple[FloatArray, FloatArray, list[FloatArray | None]]:
+    """Far boundary points of the region, one per ray direction from ``centre``.
+
+    Returns:
+        ``(phi [rad], points [m] (rays, 2), z per ray)``; NaN points where no valid
+        plan was found.
+
 
     Each ray is solved by :func:`_ray_sqp` from the directional chain of
     :func:`_sample` whose direction is nearest; a ray that ends well short of a
     neighbour (a local optimum) is solved again from the neighbour's solution.
+    ``extra`` gives one more initial guess per ray (e.g. the (k-1)-SoW solution
+    extended by :func:`extend_in_place`).
     """
     phi = np.linspace(0.0, 2 * math.pi, rays, endpoint=False)
-    r_max = np.full(rays, np.nan)
+    pts = np.full((rays, 2), np.nan)
+    score = np.full(rays, -np.inf)
     zs: list[FloatArray | None] = [None] * rays
 
-    def attempt(i: int, z0: FloatArray) -> None:
-        r, z, ok = _ray_sqp(prob, z0, centre, float(phi[i]))
-        if ok and not (r <= r_max[i]):  # also true when r_max[i] is NaN
-            r_max[i] = r
-            zs[i] = z
+    def attempt(i: int, z0: FloatArray, iters: int = 30) -> None:
+        pt, z, ok = _ray_sqp(prob, z0, centre, float(phi[i]), iters=iters)
+        if not ok:
+            return
+        e = np.array([math.cos(phi[i]), math.sin(phi[i])])
+        sc = float(e @ (pt - centre))
+        if sc > score[i]:
+            score[i], pts[i], zs[i] = sc, pt, z
 
     for i, ph in enumerate(phi):
         if starts.shape[0]:
             j = int(np.argmin(np.abs(np.angle(np.exp(1j * (start_dirs - ph))))))
             attempt(i, starts[j])
-    # second pass: rays far below a neighbour (a local optimum) restart from the neighbour
-    for _pass in range(2):
-        for i in range(rays):
-            for jn in ((i - 1) % rays, (i + 1) % rays):
-                zn = zs[jn]
-                if zn is not None and not (r_max[i] >= 0.97 * r_max[jn]):
-                    attempt(i, zn)
-    return phi, r_max
+        if extra is not None and extra[i] is not None:
+            attempt(i, extra[i])
+    # a ray that ends well short of a neighbour (a local optimum) restarts from the neighbour
+    for i in range(rays):
+        for jn in ((i - 1) % rays, (i + 1) % rays):
+            zn = zs[jn]
+            if zn is not None and not (score[i] >= 0.97 * score[jn]):
+                attempt(i, zn, iters=80)
+    return phi, pts, zs
 
 
 def heading_range(
@@ -444,6 +489,7 @@ def reachable_region(
     extent_m: float = 2.2,
     rays: int = 36,
     seed: int = 0,
+    extra: list[FloatArray | None] | None = None,
 ) -> Region:
     """The k-step reachable region of the final left foot, from sampled valid plans.
 
@@ -458,6 +504,7 @@ def reachable_region(
         extent_m: half width of the grid around the start [m].
         rays: rays of the far-boundary trace (0 = samples only; k = 1 uses samples only).
         seed: random seed.
+        extra: per-ray initial guesses for the trace (see :func:`trace_far_boundary`).
     """
     feet, th, zp, dirs = _sample(
         k, robot=robot, start=start, chains=chains, pushed=pushed, sweeps=sweeps, seed=seed
@@ -472,25 +519,32 @@ def reachable_region(
     mask[j[ok], i[ok]] = True
     phi = np.zeros(0)
     r_max = np.zeros(0)
+    zs: list[FloatArray | None] = []
     if rays and k >= 2:
         # the far boundary by SQP along rays from the midpoint of the initial feet; the
         # star-shaped polygon (the samples show the region holds its centre) joins the samples
         q0 = np.asarray(start, dtype=float)
         c = q0[:2] + 0.5 * q0[3] * np.array([math.cos(q0[2]), math.sin(q0[2])])
         prob = _problem(k, robot, q0)
-        phi, r_max = trace_far_boundary(prob, c, zp, dirs, rays=rays)
-        # where the SQP stopped short (or failed), the farthest sample near the ray counts
-        d = feet - c
+        phi, pts, zs = trace_far_boundary(prob, c, zp, dirs, rays=rays, extra=extra)
+        # boundary vertices: per angular bin the farthest of the traced point and the samples
+        cand = np.vstack((pts[np.isfinite(pts[:, 0])], feet))
+        d = cand - c
         ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * math.pi)
-        j = np.mod(np.rint(ang / (2 * math.pi / rays)).astype(int), rays)
-        r_s = np.full(rays, np.nan)
-        np.fmax.at(r_s, j, np.hypot(d[:, 0], d[:, 1]))
-        r_max = np.fmax(r_max, r_s)
-        ok_r = np.isfinite(r_max)
-        if ok_r.sum() >= 3 and mask[int(round((c[1] - ys[0]) / cell_m)), int(round((c[0] - xs[0]) / cell_m))]:
+        nb = rays
+        j = np.mod(np.rint(ang / (2 * math.pi / nb)).astype(int), nb)
+        rr = np.hypot(d[:, 0], d[:, 1])
+        order = np.lexsort((-rr, j))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = j[order][1:] != j[order][:-1]
+        far = order[first]
+        r_max = np.full(nb, np.nan)
+        r_max[j[far]] = rr[far]
+        phi = np.arange(nb) * (2 * math.pi / nb)
+        poly = cand[far][np.argsort(ang[far])]
+        if poly.shape[0] >= 3 and mask[int(round((c[1] - ys[0]) / cell_m)), int(round((c[0] - xs[0]) / cell_m))]:
             from matplotlib.path import Path as MplPath
 
-            poly = c + r_max[ok_r, None] * np.column_stack((np.cos(phi[ok_r]), np.sin(phi[ok_r])))
             gx, gy = np.meshgrid(xs, ys)
             inside = MplPath(poly).contains_points(np.column_stack((gx.ravel(), gy.ravel())))
             mask |= inside.reshape(mask.shape)
@@ -502,7 +556,54 @@ def reachable_region(
         k=k, xs=xs, ys=ys, mask=mask, samples=int(feet.shape[0]),
         heading=heading_range(k, robot=robot, start=start),
         heading_sampled=(float(th.min()), float(th.max())), points=sub, phi=phi, r_max=r_max,
+        ray_z=zs,
     )
+
+
+def region_job(k: int, options: dict[str, Any]) -> Region:
+    """:func:`reachable_region` of one k with keyword ``options`` (for a worker process)."""
+    return reachable_region(k, **options)
+
+
+def reachable_regions(
+    ks: tuple[int, ...] = (1, 2, 3, 4),
+    *,
+    mapper: Any = None,
+    **options: Any,
+) -> list[Region]:
+    """Regions for several k, made monotone in k.
+
+    A plan of k - 1 SoW followed by one SoW in place (:func:`extend_in_place`) is
+    a valid plan of k SoW, so the (k-1)-region lies inside the k-region; each
+    region is joined with the previous one. Serially (``mapper=None``) the
+    previous rays' solutions, extended in place, are also extra initial guesses
+    of each trace; with a ``map``-like ``mapper`` (e.g. an executor's) the k are
+    traced independently and in parallel.
+
+    Args:
+        ks: step counts.
+        mapper: None, or a callable like ``map`` taking :func:`region_job`, the ks
+            and the option dicts.
+        **options: keyword arguments of :func:`reachable_region`.
+    """
+    ks_sorted = sorted(ks)
+    out: list[Region] = []
+    if mapper is not None:
+        out = list(mapper(region_job, ks_sorted, [options] * len(ks_sorted)))
+    else:
+        prev: Region | None = None
+        rays = int(options.get("rays", 36))
+        for k in ks_sorted:
+            extra: list[FloatArray | None] | None = None
+            if prev is not None and prev.k == k - 1 and len(prev.ray_z) == rays:
+                extra = [None if z is None else extend_in_place(z, k - 1) for z in prev.ray_z]
+            reg = reachable_region(k, extra=extra, **options)
+            out.append(reg)
+            prev = reg
+    for prev_r, reg in zip(out[:-1], out[1:], strict=True):
+        if prev_r.k == reg.k - 1 and prev_r.mask.shape == reg.mask.shape:
+            reg.mask |= prev_r.mask
+    return out
 
 
 @dataclass

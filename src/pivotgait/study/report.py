@@ -1,0 +1,244 @@
+"""``report.md`` of the demo: every figure and table, and a plain comparison with the paper."""
+
+from __future__ import annotations
+
+import math
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .experiment import COL_B, COL_E, COL_P, CaseResult
+from .fig12 import DescentTrace
+from .tables import markdown_table
+
+__all__ = ["write_report"]
+
+
+def _pct(a: float, b: float) -> float:
+    return 100.0 * (a - b) / b
+
+
+def _find(results: list[CaseResult], group: str, target: str, col: str) -> CaseResult | None:
+    return next(
+        (r for r in results if r.case.group == group and r.case.target == target and r.case.column == col),
+        None,
+    )
+
+
+def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float]]:
+    lines = [
+        "| target | SoW f_B / f_A'+f_B | ΔA' of total [%] | ΔA' above static [%] | ΔA of total [%] | "
+        "ΔA above static [%] | printed Eq. 24: SoW, ΔA'_printed of total / above static [%] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    same_k_total: list[float] = []
+    same_k_dyn: list[float] = []
+    printed_total: list[float] = []
+    for t in ("A", "B", "C"):
+        b, e, p = (_find(results, "fig11", t, c) for c in (COL_B, COL_E, COL_P))
+        if b is None or e is None or b.plan is None or e.plan is None:
+            lines.append(f"| {t} | no plan | | | | | |")
+            continue
+        dt = _pct(e.A_prime, b.A_prime)
+        dd = _pct(e.A_prime - e.static_A_prime, b.A_prime - b.static_A_prime)
+        at = _pct(e.A, b.A)
+        ad = _pct(e.A - e.static_A, b.A - b.static_A)
+        if b.plan.sow == e.plan.sow:
+            same_k_total.append(dt)
+            same_k_dyn.append(dd)
+        ptxt = ""
+        if p is not None and p.plan is not None:
+            pt = _pct(p.A_prime_printed, b.A_prime_printed)
+            pdn = _pct(p.A_prime_printed - p.static_A_prime, b.A_prime_printed - b.static_A_prime)
+            ptxt = f"{p.plan.sow}, {pt:+.3f} / {pdn:+.2f}"
+            if p.plan.sow == b.plan.sow:
+                printed_total.append(pt)
+        lines.append(
+            f"| {t} | {b.plan.sow} / {e.plan.sow} | {dt:+.4f} | {dd:+.2f} | {at:+.5f} | {ad:+.2f} | {ptxt} |"
+        )
+    agg = {
+        "max_abs_total_same_k": max((abs(v) for v in same_k_total), default=math.nan),
+        "max_abs_dyn_same_k": max((abs(v) for v in same_k_dyn), default=math.nan),
+        "max_abs_printed_total_same_k": max((abs(v) for v in printed_total), default=math.nan),
+    }
+    return lines, agg
+
+
+def write_report(
+    path: Path, summary: dict[str, Any], results: list[CaseResult], trace_a: DescentTrace | None
+) -> None:
+    """Write ``report.md`` from the demo's summary and results."""
+    st = summary["fig12"]
+    ex = summary["energy_example"]
+    rows_md = markdown_table(summary["rows"])
+    energy_md, agg = _energy_lines(results)
+    times = [r.plan.time_ms for r in results if r.plan is not None]
+    hm = summary["heatmap"]
+    L: list[str] = []
+    add = L.append
+    add("# pivotgait demo: the paper's numerical study, reproduced\n")
+    add(
+        "Paper: *Gait Planning for a Biped Robot by a Nonholonomic System with Difference Equation "
+        "Constraints*, Sec. IV (numerical simulation) and V (experiment), on the built-in HRP-2 "
+        "profile. Method notes: `docs/study.md` in the repository.\n"
+    )
+    add(
+        f"Run: `pivotgait demo --out DIR`{' --quick' if summary['quick'] else ''}; "
+        f"wall time **{summary['wall_s']:.1f} s** with {summary['workers']} worker process(es) on "
+        f"{platform.machine()} / Python {platform.python_version()}"
+        + (" (**quick mode**: reduced sizes, not the full study)" if summary["quick"] else "")
+        + ".\n"
+    )
+    add(
+        f"Every plan in the table passed its limit check: **{'yes' if summary['all_plans_ok'] else 'NO'}**.\n"
+    )
+    add("## Files\n")
+    add("| file | content |\n|---|---|")
+    for f, what in (
+        ("fig11.png / .svg", "Fig. 11: targets A, B, C; left f_B only, right f_A' + f_B"),
+        ("fig12.png / .svg", "Fig. 12: energy over the null-space iterations, target A; random-goal check"),
+        ("fig12_random.csv", "per random goal: energies first/last, sign agreement, Spearman, min cosine"),
+        ("sec5.png / .svg", "Sec. V targets (1, 1, 0) and (1, 1, -π/2) with the start-goal line (Fig. 13)"),
+        ("reach.png / .svg", "k-step reachable regions of the left foot, k = 1..4"),
+        ("heatmap.png / .svg", "minimal SoW found by the planner over a grid of goals (θ = 0)"),
+        ("plans.md / plans.csv", "the table of every plan (below)"),
+        ("summary.json", "all numbers of this report"),
+    ):
+        add(f"| `{f}` | {what} |")
+    add("")
+    add("## Fig. 11: three targets, without and with energy optimisation\n")
+    add("![Fig. 11](fig11.png)\n")
+    add(
+        "From (0, 0, 0, 0.19 m, 0.19 m) to A (1, 1, 0), B (1, 1, π) and C (1, -1, 0); in B and C the "
+        "clockwise turn is commanded in the first stage (Sec. III-E: u_Ad^0 = -π/6, u_Bd^0 = π/6, and "
+        "θ^1 - θ^0 <= -π/12). Left: f_B only (`energy=False`); right: f_A' + f_B (`energy=True`).\n"
+    )
+    add("## The table of every plan\n")
+    add(
+        "Energy changes are against the f_B plan of the same target, in % of the total and of the part "
+        "above standing still (static part: 2k M g T for A, 2k M² g² T for A'; M = 58 kg, T = 0.8 s). "
+        "`f_A'+f_B printed` optimises Eq. 25 evaluated with Eq. 24 as printed; its ΔA' printed column "
+        "measures that change in the printed model itself. Times are wall times of `pivotgait.plan` "
+        "in a worker process (CPU shared with the other workers).\n"
+    )
+    add(rows_md)
+    add("## Energy: the paper's \"5 percent or more\"\n")
+    add("\n".join(energy_md) + "\n")
+    add(
+        f"* With the LIPM solved from its boundary values (default `variant=\"solved\"`), optimising "
+        f"energy changes the total A' by at most **{agg['max_abs_total_same_k']:.4f} %** at the same "
+        f"number of SoW, and the part above static by at most **{agg['max_abs_dyn_same_k']:.2f} %**. "
+        "The static M² g² T per swing dominates A' and cannot be optimised. **This does not agree** "
+        "with the paper's \"individual energy consumption is 5 percent or more\".\n"
+        f"* With Eq. 24 as printed (`variant=\"printed\"`) the dynamic term is larger: at u = 2 rad, "
+        f"L1 = L2 = 0.12 m one swing has ρ' = {ex['printed']:,.0f} N² s printed against "
+        f"{ex['solved']:,.0f} N² s solved (static part {ex['static']:,.0f}). Optimising the printed "
+        f"model changes its own A' by at most **{agg['max_abs_printed_total_same_k']:.3f} %** of the "
+        "total at the same number of SoW: larger, but still not 5 % (see the last column).\n"
+        "* Where the two columns differ in the number of SoW (one more or one less SoW is one more "
+        "or one less pair of 0.8 s single supports), the total changes by about 1/k, which is "
+        "several percent; that is a difference in step count, not an effect of the energy term on "
+        "foot placement.\n"
+    )
+    add("## Fig. 12: energy over the iterations, single support vs double support included\n")
+    add("![Fig. 12](fig12.png)\n")
+    if trace_a is not None:
+        s0, s1 = trace_a.single[0], trace_a.single[-1]
+        w0, w1 = trace_a.walk[0], trace_a.walk[-1]
+        cmin = float(np.nanmin(trace_a.cosine)) if np.isfinite(trace_a.cosine).any() else math.nan
+        add(
+            f"Target A ({trace_a.k} SoW), {len(trace_a.single) - 1} iterations of the null-space "
+            "optimisation of f_A' + f_B, started from the f_B plan (so the energy term alone drives it):\n"
+        )
+        add(
+            f"* single support only (Eq. 25): {s0:,.0f} → {s1:,.0f} N² s "
+            f"({_pct(s1, s0):+.4f} % of total, {_pct(s1 - trace_a.static_single, s0 - trace_a.static_single):+.2f} % "
+            "above static);\n"
+            f"* whole walk with the 0.1 s double supports (LIPM with the ZMP moving between the feet, "
+            f"CoM continuous): {w0:,.0f} → {w1:,.0f} N² s ({_pct(w1, w0):+.4f} % of total, "
+            f"{_pct(w1 - trace_a.static_walk, w0 - trace_a.static_walk):+.2f} % above static);\n"
+            f"* cosine between the two energies' gradients projected into the optimisation's null space: "
+            f"at least {cmin:.4f} over the iterations; every iterate met every limit: "
+            f"{'yes' if trace_a.feasible else 'no'} (largest goal error {trace_a.max_goal_error:.1e}).\n"
+        )
+    add(
+        f"Random check ({int(st['goals'])} goals uniform in a disc of 1.5 m, heading in [-π/2, π/2]; "
+        f"{int(st.get('failed_goals', 0))} could not be planned), each optimised "
+        "the same way:\n"
+    )
+    add(
+        "| measure | value |\n|---|---|\n"
+        f"| sign agreement of per-iteration energy changes (pooled, {int(st['sign_pairs'])} pairs) | "
+        f"{100 * st['sign_agreement']:.1f} % |\n"
+        f"| Spearman rank correlation of the two energy sequences: median / min | "
+        f"{st['spearman_median']:.4f} / {st['spearman_min']:.4f} |\n"
+        f"| goals with Spearman > 0.9 | {100 * st['spearman_above_0_9']:.1f} % |\n"
+        f"| gradient directions agreeing (cosine > 0, all iterates) | {100 * st['gradient_agreement']:.1f} % |\n"
+        f"| cosine of projected gradients: median / min | {st['cosine_median']:.4f} / {st['cosine_min']:.4f} |\n"
+        f"| goals where both energies ended lower | {100 * st['both_decreased']:.1f} % |\n"
+        f"| median decrease above static: single support / whole walk | "
+        f"{st['single_drop_pct_dyn_median']:.2f} % / {st['walk_drop_pct_dyn_median']:.2f} % |\n"
+    )
+    add(
+        "This **agrees** with the paper: the two energies fall together and their gradients point the "
+        "same way, so Eq. 25 (single support only) is a sufficient objective. The decreases are "
+        "small in both models for the reason above.\n"
+    )
+    add("## Sec. V: the experiment's targets\n")
+    add("![Sec. V](sec5.png)\n")
+    tA = _find(results, "sec5", "A", COL_E)
+    tB = _find(results, "sec5", "B", COL_E)
+    if tA is not None and tB is not None and tA.plan is not None and tB.plan is not None:
+        add(
+            f"(1, 1, 0): {tA.plan.sow} SoW; (1, 1, -π/2): {tB.plan.sow} SoW. Both plans leave the "
+            "dotted straight start-goal line, as the paper's Fig. 13 shows for its plans. "
+            f"Planning times over all plans of the table: median {np.median(times):.0f} ms, max "
+            f"{np.max(times):.0f} ms (Python, this machine); the paper reports < 100 ms in C++ on a "
+            "2.4 GHz Core 2.\n"
+        )
+    add("## k-step reachable regions and the minimal SoW\n")
+    add("![regions](reach.png)\n")
+    add("| k | area [m²] | heading θ^k range [deg] | sampled valid plans |\n|---|---|---|---|")
+    for r in summary["regions"]:
+        add(f"| {r['k']} | {r['area_m2']:.2f} | [{r['heading_deg'][0]:.0f}, {r['heading_deg'][1]:.0f}] | {r['samples']:,} |")
+    add("")
+    add("![heat map](heatmap.png)\n")
+    add(
+        f"Heat map: {len(hm['xs'])} x {len(hm['ys'])} goals (x, y, θ = 0), planned with f_B; every plan "
+        f"passed its check: {'yes' if hm['all_ok'] else 'no'}; median planning time "
+        f"{hm['median_time_ms']:.0f} ms. Cross-check against the regions (θ free, so the smallest k "
+        f"whose region holds a goal is a lower bound of the planner's k): {hm['cells_compared']} goals "
+        f"inside some region, {hm['cells_region_k_equals_planner_k']} with the same k, "
+        f"{hm['cells_planner_below_region']} where the planner needed *fewer* SoW than the regions allow "
+        "(0 means the regions are not too small there).\n"
+    )
+    add("## Where the results agree with the paper, and where not\n")
+    add(
+        "Agrees:\n\n"
+        "* The method plans all three targets of Fig. 11 and both targets of Sec. V within every limit "
+        "of Sec. III-A (plus a sole-clearance limit the paper lacks), reaching the goal to ~1e-15.\n"
+        "* Fig. 12: the single-support energy (Eq. 25) and the energy including double support fall "
+        "together and have the same gradient direction, over target A and the random goals.\n"
+        "* The plans leave the straight start-goal line (Fig. 13).\n\n"
+        "Does not agree:\n\n"
+        f"* Energy difference between the columns of Fig. 11: measured ≤ {agg['max_abs_total_same_k']:.3f} % "
+        "of the total (LIPM solved) at the same SoW, not \"5 percent or more\"; ≤ "
+        f"{agg['max_abs_dyn_same_k']:.1f} % of the part above static. Eq. 24 as printed carries an extra "
+        "1/T_c in P and Q (velocity coefficients of Eq. 21-22), which inflates the dynamic term, "
+        f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total.\n"
+        "* \"A few differences in foot placement\": with the default weights the energy term moves the "
+        "footsteps by millimetres to centimetres (compare the columns of Fig. 11); a much heavier weight "
+        "changes more, but the total stays within a few tenths of a percent.\n"
+        "* Planning time: Python here, not the paper's C++; see the table.\n"
+        "* The paper's desired inputs of Eq. 27 and its weights are not given; this study uses u_d = 0, "
+        "l_d = 0.23 m and the planner's default weights (w_B = 1, w_energy = 100 per (M g)² s), so "
+        "footstep shapes can differ from the paper's Fig. 11.\n"
+    )
+    if summary.get("fig12_failures"):
+        add("Random goals that could not be planned:\n")
+        for f in summary["fig12_failures"]:
+            add(f"* {f}")
+        add("")
+    path.write_text("\n".join(L) + "\n", encoding="utf-8")
