@@ -238,6 +238,15 @@ def chain_energy(
     return float(rho.sum()), rho, grad, H
 
 
+def chain_energy_value(lam_all: FloatArray, pivots: FloatArray, *, integrals: SwingIntegrals) -> float:
+    """A' of Eq. 25 alone (no derivatives), for line searches; see :func:`chain_energy`."""
+    it = integrals
+    a = 0.5 * lam_all[:-1]
+    b = 0.5 * lam_all[1:]
+    dyn = a * a * it.aa + b * b * it.bb + 2.0 * a * b * np.cos(pivots) * it.ab
+    return float(pivots.shape[0] * it.static + it.scale * dyn.sum())
+
+
 def double_support_rho_prime(
     c0: ArrayLike, c1: ArrayLike, v0: ArrayLike, v1: ArrayLike, *, robot: Robot
 ) -> float:

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .energy import SwingIntegrals, Variant, chain_energy, swing_integrals
+from .energy import SwingIntegrals, Variant, chain_energy, chain_energy_value, swing_integrals
 from .footsteps import Footstep
 from .limits import sat_gap
 from .model import Chain
@@ -267,13 +267,11 @@ class Problem:
     def objective_only(self, z: FloatArray) -> float:
         """``V`` alone (no derivatives), for line searches."""
         o = self.objective
-        if self.energy:
-            B, Ap, dd = self.objective_terms(z)
-        else:
-            B, dd = self._b_only(z)
-            Ap = 0.0
+        B, dd = self._b_only(z)
         V = o.w_B * B + o.w_delta * dd
         if self.energy:
+            p, lam, _ = self.unpack(z)
+            Ap = chain_energy_value(np.concatenate(([self.start[3]], lam)), p, integrals=self.integrals)
             V += o.w_energy / (self.robot.static_force_n**2) * (Ap - self.integrals.static * 2 * self.k)
         return V
 

@@ -38,12 +38,23 @@ _INF = 1e30
 
 
 def _make_pd(H: FloatArray, floor: float = 1e-6) -> FloatArray:
-    w, V = np.linalg.eigh(0.5 * (H + H.T))
-    if w[0] >= floor:
-        return H
-    w = np.maximum(w, floor + 1e-3 * max(1.0, float(np.abs(w).max())) * 0)
-    w = np.maximum(w, floor)
-    return (V * w) @ V.T
+    """``H + tau I`` with the smallest tau (doubling) that admits a Cholesky factor.
+
+    Nocedal and Wright's Algorithm 3.3; a Cholesky test costs tens of microseconds
+    where an eigendecomposition costs milliseconds on a loaded machine.
+    """
+    Hs = 0.5 * (H + H.T)
+    d = np.diag(Hs)
+    tau = 0.0 if d.min() > floor else floor - float(d.min())
+    eye = np.eye(H.shape[0])
+    for _ in range(60):
+        try:
+            np.linalg.cholesky(Hs + tau * eye)
+        except np.linalg.LinAlgError:
+            tau = max(2.0 * tau, 1e-3 * max(1.0, float(np.abs(d).max())))
+            continue
+        return Hs + tau * eye if tau > 0 else Hs
+    return Hs + tau * eye
 
 
 def _merit(prob: Problem, z: FloatArray, nu: float) -> tuple[float, float, float]:
@@ -66,6 +77,7 @@ def solve(
     *,
     max_iter: int = 60,
     goal_tol: float = 1e-9,
+    accept_tol: float = 1e-6,
     record: bool = False,
 ) -> Solution:
     """Solve one :class:`Problem` from the initial guess ``z0``.
@@ -74,8 +86,10 @@ def solve(
         problem: the problem at a fixed k.
         z0: initial guess (clipped into the bounds).
         max_iter: iteration cap.
-        goal_tol: goal residual at which the goal counts as reached [m, rad]; far
-            below the paper's 0.0005 so that plans are exact.
+        goal_tol: goal residual the iteration aims at [m, rad].
+        accept_tol: largest goal residual accepted when the iteration stops early
+            (iteration cap) with every limit met [m, rad]; far below the paper's
+            allowable error of 0.0005.
         record: keep ``(B, A')`` per iteration in ``Solution.history``.
     """
     prob = problem
@@ -127,20 +141,26 @@ def solve(
         if not soft_violated:
             nu = max(nu, 1.5 * lam_abs + 1.0)
         res = float(np.linalg.norm(r))
-        # line search on the l1 merit
+        # line search on the l1 merit, with a second-order correction of the goal rows
+        # against the Maratos effect (a full step that the goal's curvature would reject)
         phi0, infeas0, _ = _merit(prob, z, nu)
         pred = float(g @ d) - nu * infeas0
+        zt = z + d
+        phi, _, _ = _merit(prob, zt, nu)
+        accepted = phi <= phi0 + 1e-4 * min(pred, 0.0)
+        if not accepted and not soft_violated:
+            r_t = prob.chain(zt).goal() - prob.goal
+            soc = -Jr.T @ np.linalg.solve(Jr @ Jr.T, r_t)
+            zs = np.clip(zt + soc, prob.lb, prob.ub)
+            phis, _, _ = _merit(prob, zs, nu)
+            if phis <= phi0 + 1e-4 * min(pred, 0.0):
+                zt, accepted = zs, True
         alpha = 1.0
-        accepted = False
-        for _ in range(12):
+        while not accepted and alpha > 1e-3:
+            alpha *= 0.5
             zt = z + alpha * d
             phi, _, _ = _merit(prob, zt, nu)
-            if phi <= phi0 + 1e-4 * alpha * min(pred, 0.0) or (alpha < 1e-3 and phi <= phi0):
-                accepted = True
-                break
-            alpha *= 0.5
-        if not accepted:
-            zt = z + alpha * d
+            accepted = phi <= phi0 + 1e-4 * alpha * min(pred, 0.0)
         step = float(np.abs(zt - z).max())
         z = np.clip(zt, prob.lb, prob.ub)
         # stall detection for an unreachable goal at this k
@@ -153,7 +173,7 @@ def solve(
                 status = "infeasible"
                 break
         best_res = min(best_res, res)
-        if step < 1e-9 or (step < 1e-7 and res < goal_tol and abs(float(g @ d)) < 1e-12 * (1 + abs(V))):
+        if step < 1e-9 or (step < 1e-6 and res < goal_tol and abs(float(g @ d)) < 1e-9 * (1 + abs(V))):
             viol = prob.violations(z)
             if viol["goal"] < goal_tol and max(viol["clearance"], viol["linear"]) < 1e-9:
                 status = "solved"
@@ -162,9 +182,7 @@ def solve(
                 status = "infeasible"
                 break
     viol = prob.violations(z)
-    ok = viol["goal"] <= max(goal_tol, 1e-7) and (
-        max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8
-    )
+    ok = viol["goal"] <= accept_tol and (max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8)
     if ok:
         status = "solved"
     elif status == "solved":
