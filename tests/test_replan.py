@@ -1,0 +1,129 @@
+"""Online replanning (issue 4.4): from a walked stance, keeping its feet, to a new goal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import pivotgait
+from pivotgait import InfeasibleError, InputError
+from pivotgait.problem import Problem
+from pivotgait.replan import StanceProblem, goal_correction, replan, warm_start
+from support.checker import check_plan
+
+
+@pytest.fixture(scope="module")
+def walk() -> pivotgait.Plan:
+    return pivotgait.plan((1.2, 0.8, 0.4))
+
+
+def _feet(plan: pivotgait.Plan, t: int) -> list[dict[str, object]]:
+    return [plan.footsteps[2 * t].to_dict(), plan.footsteps[2 * t + 1].to_dict()]
+
+
+@pytest.mark.parametrize("t", [0, 1, 2, 3])
+def test_replan_keeps_the_stance_and_passes_the_checker(walk: pivotgait.Plan, t: int) -> None:
+    goal = (1.35, 0.7, 0.7)
+    new = replan(walk, t, goal)
+    d = new.to_dict()
+    assert d["start"] == [float(v) for v in walk.states[t]]
+    assert check_plan(d, walk.robot, start_feet=_feet(walk, t)) == []
+    assert new.check() == []
+    assert d["goal"] == list(goal)
+    assert new.options["replanned_from"] == t
+
+
+def test_replan_same_goal_keeps_the_rest_of_the_plan(walk: pivotgait.Plan) -> None:
+    new = replan(walk, 1, tuple(walk.goal))
+    assert new.sow == walk.sow - 1
+    np.testing.assert_allclose(new.inputs, walk.inputs[1:], atol=1e-7)
+    for a, b in zip(new.footsteps, walk.footsteps[2:], strict=True):
+        assert a.side == b.side
+        assert math.hypot(a.x - b.x, a.y - b.y) < 1e-7
+        assert abs(a.yaw - b.yaw) < 1e-7
+
+
+def test_replan_at_the_end_and_optimise_and_fewest(walk: pivotgait.Plan) -> None:
+    end = replan(walk, walk.sow, (1.5, 1.0, 0.4))
+    assert check_plan(end.to_dict(), walk.robot, start_feet=_feet(walk, walk.sow)) == []
+    goal = (1.4, 0.6, 0.2)
+    opt = replan(walk, 1, goal, optimise=True)
+    fast = replan(walk, 1, goal)
+    few = replan(walk, 1, goal, fewest=True)
+    for p in (opt, fast, few):
+        assert check_plan(p.to_dict(), walk.robot, start_feet=_feet(walk, 1)) == []
+    assert few.sow <= fast.sow
+
+
+def test_replan_sequence_moving_goal() -> None:
+    """The benchmark's case: the goal moves by up to 0.3 m and 30 deg after each step."""
+    rng = np.random.default_rng(7)
+    goal = np.array([1.0, 1.0, 0.0])
+    cur = pivotgait.plan(goal)
+    for _ in range(3):
+        r, a = rng.uniform(0, 0.3), rng.uniform(-math.pi, math.pi)
+        goal = goal + np.array([r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi / 6, math.pi / 6)])
+        nxt = replan(cur, 1, goal)
+        assert check_plan(nxt.to_dict(), cur.robot, start_feet=_feet(cur, 1)) == []
+        cur = nxt
+
+
+def test_stance_problem_zero_offsets_is_the_problem(walk: pivotgait.Plan) -> None:
+    kw = dict(robot=walk.robot, start=walk.states[0], goal=walk.goal, k=3)
+    a, b = Problem(**kw), StanceProblem(yaw_offsets_rad=(0.0, 0.0), **kw)
+    np.testing.assert_array_equal(a.b_lin, b.b_lin)
+    z = warm_start(walk, 0, b)
+    assert z is None or z.shape == (b.n,)
+
+
+def test_warm_start_is_the_current_plan(walk: pivotgait.Plan) -> None:
+    t = 1
+    q0 = walk.states[t]
+    base = math.pi / 2 + q0[2]
+    offs = (walk.footsteps[2].yaw - base, walk.footsteps[3].yaw - base)
+    prob = StanceProblem(yaw_offsets_rad=offs, robot=walk.robot, start=q0, goal=walk.goal, k=walk.sow - 1)
+    z = warm_start(walk, t, prob)
+    assert z is not None
+    fs = prob.footsteps(z)
+    for a, b in zip(fs, walk.footsteps[2:], strict=True):
+        assert math.hypot(a.x - b.x, a.y - b.y) < 1e-9 and abs(a.yaw - b.yaw) < 1e-9
+    v = prob.violations(z)
+    assert v["goal"] < 1e-8 and v["linear"] < 1e-9 and v["clearance"] < 1e-9
+    sol = goal_correction(prob, z)
+    assert sol.success
+    # one more SoW: steps in place appended, still within every limit
+    longer = StanceProblem(yaw_offsets_rad=offs, robot=walk.robot, start=q0, goal=walk.goal, k=walk.sow)
+    z2 = warm_start(walk, t, longer)
+    assert z2 is not None
+    v2 = longer.violations(z2)
+    assert v2["goal"] < 1e-8 and v2["linear"] < 1e-9 and v2["clearance"] < 1e-9
+
+
+def test_replan_errors(walk: pivotgait.Plan) -> None:
+    with pytest.raises(InputError):
+        replan(walk, -1, (1, 1, 0))
+    with pytest.raises(InputError):
+        replan(walk, walk.sow + 1, (1, 1, 0))
+    with pytest.raises(InputError):
+        replan(walk, 1.0, (1, 1, 0))  # type: ignore[arg-type]
+    with pytest.raises(InputError):
+        replan("plan", 1, (1, 1, 0))  # type: ignore[arg-type]
+    with pytest.raises(InputError):
+        replan(walk, 1, (1, math.inf, 0))
+    with pytest.raises(InputError):
+        replan(walk, 1, (1, 1, 0), k_max=0)
+    with pytest.raises(InfeasibleError):
+        replan(walk, 1, (3.0, 3.0, 0.0), k_max=2)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="pivotgait/__init__.py: once the submodule pivotgait.replan is imported, the "
+    "attribute pivotgait.replan is that module, not the lazy replan() function",
+)
+def test_top_level_replan_is_the_function_after_submodule_import() -> None:
+    import pivotgait.replan as module
+
+    assert pivotgait.replan is module.replan
