@@ -56,7 +56,8 @@ def test_eq2_residual_zero_along_rollouts(rows):
         assert abs(eq2_residual(S[k + 1], S[k])) < 1e-12
     # and not zero for a state that does not follow the dynamics
     bad = S[1].copy()
-    bad[0] += 0.05
+    B = S[0, :2] + S[0, 3] * np.array([math.cos(S[0, 2]), math.sin(S[0, 2])])
+    bad[:2] = B + 1.2 * (S[1, :2] - B)  # the swing foot 20 % farther from the pivot
     assert abs(eq2_residual(bad, S[0])) > 1e-4
 
 
