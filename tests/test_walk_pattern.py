@@ -21,9 +21,7 @@ from pivotgait.walk.pattern import PreviewController, convex_hull, polygon_signe
 W = 0.19  # initial foot distance of the planner's default start [m]
 
 
-def frames_to_footsteps(
-    frames: list[tuple[float, float, float]], *, width_m: float = W
-) -> list[Footstep]:
+def frames_to_footsteps(frames: list[tuple[float, float, float]], *, width_m: float = W) -> list[Footstep]:
     """Footsteps for a list of stance frames ``(x, y, heading)``.
 
     Frame 0 gives both initial feet; frame j >= 1 gives the landing of swing j - 1

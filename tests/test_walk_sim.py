@@ -108,9 +108,7 @@ def test_profile_is_a_valid_robot_with_the_model_timing() -> None:
 
 
 @pytest.mark.parametrize("distance", [TALOS.l_min_m, TALOS.l_max_m, 1.3 * TALOS.l_max_m])
-@pytest.mark.parametrize(
-    "direction", [-TALOS.sector_half_angle_rad, 0.0, TALOS.sector_half_angle_rad]
-)
+@pytest.mark.parametrize("direction", [-TALOS.sector_half_angle_rad, 0.0, TALOS.sector_half_angle_rad])
 @pytest.mark.parametrize("yaw_rel", [TALOS.yaw_rel_min_rad, 0.0, TALOS.yaw_rel_max_rad])
 def test_profile_limits_are_reachable_with_reserve(
     talos, distance: float, direction: float, yaw_rel: float
@@ -225,3 +223,80 @@ def test_multibody_zmp_stays_in_support_polygon(talos, walk_ik, name: str) -> No
     assert mz.margin_min_m > 0.02, (name, mz.margin_min_m, mz.margin_min_time_s)
     # the legs' momentum moves it off the LIPM's ZMP, but by centimetres, not more
     assert 1e-3 < mz.deviation_from_lipm_max_m < 0.06
+
+
+def test_dynamics_filter_brings_multibody_zmp_to_reference(talos, walk_ik) -> None:  # type: ignore[no-untyped-def]
+    pat, ik = walk_ik["arc"]
+    before = dynamics.multibody_zmp(talos, ik, pat)
+    pat_f, ik_f, after = dynamics.dynamics_filter(talos, pat, ik)
+    dev_before = np.max(np.hypot(*(before.zmp - pat.zmp_ref).T))
+    dev_after = np.max(np.hypot(*(after.zmp - pat.zmp_ref).T))
+    assert dev_after < 0.4 * dev_before
+    assert after.margin_min_m > before.margin_min_m + 0.01
+    # the corrected motion is still reproduced by the IK and still ends over the stance
+    assert ik_f.foot_error_m.max() < 1e-3 and ik_f.com_error_m.max() < 1e-3
+    assert np.hypot(*(pat_f.com[-1, :2] - pat.com[-1, :2])) < 0.005
+    # the feet are untouched: only the CoM moved
+    np.testing.assert_array_equal(pat_f.left, pat.left)
+    assert np.max(np.abs(pat_f.com[:, 2] - pat.com[:, 2])) == 0.0
+
+
+# --------------------------------------------------------------------------------
+# MuJoCo
+# --------------------------------------------------------------------------------
+mujoco = pytest.importorskip("mujoco")
+mujoco_sim = pytest.importorskip("pivotgait.walk.mujoco_sim")
+
+
+def test_mjcf_is_the_same_multibody_as_pinocchio(talos) -> None:  # type: ignore[no-untyped-def]
+    model = mujoco.MjModel.from_xml_string(mujoco_sim.build_mjcf(talos, meshes=False))
+    data = mujoco.MjData(model)
+    assert model.nv == talos.model.nv and model.nu == 12
+    assert float(np.sum(model.body_mass)) == pytest.approx(talos.mass_kg, rel=1e-9)
+    q = talos.q_ref.copy()
+    q[7:] += np.linspace(-0.1, 0.1, 12)  # not a symmetric posture
+    data.qpos[:] = np.r_[q[:3], q[6], q[3:6], q[7:]]
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.subtree_com[1], talos.com(q), atol=1e-9)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "right_sole")
+    np.testing.assert_allclose(
+        data.site_xpos[site], talos.sole_pose(q, talos.right_sole).translation, atol=1e-9
+    )
+
+
+@pytest.fixture(scope="module")
+def short_walk(talos):  # type: ignore[no-untyped-def]
+    steps = straight(3, 0.25)  # 4 swings = 2 SoW, ending with the feet side by side
+    assert len(steps) == 2 + 2 * 2
+    pat, ik, _ = dynamics.dynamics_filter(talos, walking_pattern(steps, robot=TALOS))
+    return pat, ik, mujoco_sim.simulate(talos, pat, ik)
+
+
+def test_short_mujoco_walk_stays_upright_and_arrives(short_walk) -> None:  # type: ignore[no-untyped-def]
+    pat, _, sim = short_walk
+    s = sim.summary()
+    assert not s["fell"]
+    assert s["final_position_error_m"] < 0.05
+    assert s["final_heading_error_rad"] < math.radians(5)
+    assert s["cop_margin_min_m"] > 0.0  # the soles never tipped over an edge
+    assert s["torque_ratio_max"] <= 1.0 + 1e-9
+    # the pelvis stayed at walking height: the robot did not crouch or sink
+    assert np.min(sim.qpos[:, 2]) > 0.8 * sim.qpos[0, 2]
+    # it walked: the CoM went 0.75 m forward (+y) like the plan's
+    assert sim.com[-1, 1] == pytest.approx(pat.com[-1, 1], abs=0.05)
+    assert sim.com[-1, 1] > 0.7
+
+
+def test_short_mujoco_walk_contact_forces(short_walk, talos) -> None:  # type: ignore[no-untyped-def]
+    pat, _, sim = short_walk
+    weight = talos.mass_kg * 9.81
+    k_stand = np.flatnonzero(sim.t > 0.5)[0]  # standing, contacts settled
+    total = sim.force_left_n[k_stand] + sim.force_right_n[k_stand]
+    assert total == pytest.approx(weight, rel=0.02)
+    # during mid single support the swing sole carries nothing, the stance sole everything
+    ph = next(p for p in pat.phases if p.kind == "single")
+    k_mid = round((ph.t0_s + ph.t1_s) / 2 / pat.dt_s)
+    swing_force = sim.force_left_n[k_mid] if ph.support == "right" else sim.force_right_n[k_mid]
+    stance_force = sim.force_right_n[k_mid] if ph.support == "right" else sim.force_left_n[k_mid]
+    assert swing_force == 0.0
+    assert stance_force == pytest.approx(weight, rel=0.1)

@@ -25,14 +25,12 @@ from numpy.typing import NDArray
 from .humanoid import Humanoid, IKResult
 from .pattern import WalkingPattern, polygon_signed_distance
 
-__all__ = ["MultibodyZMP", "finite_difference_motion", "multibody_zmp"]
+__all__ = ["MultibodyZMP", "dynamics_filter", "finite_difference_motion", "multibody_zmp"]
 
 FloatArray = NDArray[np.float64]
 
 
-def finite_difference_motion(
-    hum: Humanoid, q: FloatArray, *, dt_s: float
-) -> tuple[FloatArray, FloatArray]:
+def finite_difference_motion(hum: Humanoid, q: FloatArray, *, dt_s: float) -> tuple[FloatArray, FloatArray]:
     """Velocities and accelerations of a configuration sequence by central differences.
 
     Args:
@@ -106,9 +104,7 @@ def multibody_zmp(
         n_o = np.cross(c, f) + np.array(dh.angular)
         zmp[k] = (-n_o[1] / f[2], n_o[0] / f[2])
         fz[k] = f[2]
-    margins = np.array(
-        [polygon_signed_distance(zmp[k], pattern.support_polygon(k)) for k in range(n)]
-    )
+    margins = np.array([polygon_signed_distance(zmp[k], pattern.support_polygon(k)) for k in range(n)])
     k_min = int(np.argmin(margins))
     dev = float(np.max(np.hypot(*(zmp - pattern.zmp).T)))
     return MultibodyZMP(
@@ -119,3 +115,59 @@ def multibody_zmp(
         margin_min_time_s=float(pattern.t[k_min]),
         deviation_from_lipm_max_m=dev,
     )
+
+
+def dynamics_filter(
+    hum: Humanoid,
+    pattern: WalkingPattern,
+    ik: IKResult | None = None,
+    *,
+    iterations: int = 1,
+    preview_s: float = 1.6,
+) -> tuple[WalkingPattern, IKResult, MultibodyZMP]:
+    """Correct the CoM so that the *multibody* ZMP follows the reference.
+
+    Kajita et al. (2003), Sec. IV: the LIPM ignores the legs' momentum, so the
+    whole-body motion's ZMP misses the reference by ``dp = p_ref - p_multibody``.
+    A second preview control on ``dp`` gives a CoM correction ``dc`` (the CoM motion
+    whose cart-table ZMP is ``dp``); the IK is solved again with ``c + dc``.
+
+    Args:
+        hum: the humanoid.
+        pattern: the LIPM walking pattern.
+        ik: its IK (solved here if None).
+        iterations: correction passes.
+        preview_s: preview horizon of the correction [s].
+
+    Returns:
+        ``(pattern, ik, zmp)``: the corrected pattern (its ``zmp`` is the cart-table
+        ZMP of the corrected CoM), its IK, and the multibody ZMP of that IK.
+    """
+    from dataclasses import replace
+
+    from .humanoid import solve_walk_ik
+    from .pattern import PreviewController
+
+    pat = pattern
+    ik = solve_walk_ik(hum, pat) if ik is None else ik
+    mz = multibody_zmp(hum, ik, pat, gravity_mps2=pat.robot.gravity_mps2)
+    ctrl = PreviewController(
+        dt_s=pat.dt_s,
+        com_height_m=pat.robot.com_height_m,
+        gravity_mps2=pat.robot.gravity_mps2,
+        preview_s=preview_s,
+    )
+    for _ in range(iterations):
+        dp = pat.zmp_ref - mz.zmp
+        states, dzmp = ctrl.run(dp)
+        n = pat.n
+        pat = replace(
+            pat,
+            com=pat.com + np.column_stack([states[:, 0, :], np.zeros(n)]),
+            com_vel=pat.com_vel + np.column_stack([states[:, 1, :], np.zeros(n)]),
+            com_acc=pat.com_acc + np.column_stack([states[:, 2, :], np.zeros(n)]),
+            zmp=pat.zmp + dzmp,
+        )
+        ik = solve_walk_ik(hum, pat)
+        mz = multibody_zmp(hum, ik, pat, gravity_mps2=pat.robot.gravity_mps2)
+    return pat, ik, mz

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InfeasibleError, InputError
 from ..robot import Robot, load_robot
-from .dynamics import multibody_zmp
+from .dynamics import dynamics_filter, multibody_zmp
 from .humanoid import Humanoid, load_talos, solve_walk_ik
 from .mujoco_sim import simulate
 from .pattern import walking_pattern
@@ -46,14 +46,18 @@ class ControllerConfig:
     name: str
     feedforward: bool = True
     stabilize: bool = True
+    filtered: bool = True
 
 
 CONFIGS = (
-    ControllerConfig("ff+stab"),
-    ControllerConfig("ff only", stabilize=False),
-    ControllerConfig("stab only", feedforward=False),
-    ControllerConfig("pd only", feedforward=False, stabilize=False),
+    ControllerConfig("filter+ff+stab"),
+    ControllerConfig("lipm+ff+stab", filtered=False),
+    ControllerConfig("filter+ff", stabilize=False),
+    ControllerConfig("filter+stab", feedforward=False),
+    ControllerConfig("filter+pd", feedforward=False, stabilize=False),
 )
+"""Playbacks: with or without the dynamics filter (Kajita's second preview pass),
+the feed-forward torques, and the ankle/DCM stabiliser."""
 
 
 def talos_profile() -> Robot:
@@ -112,9 +116,14 @@ def run_goal(
     s = ik.summary(hum)
     rec.update({f"ik_{k}": v for k, v in s.items()})
     mz = multibody_zmp(hum, ik, pat)
-    rec["zmp_margin_multibody_m"] = mz.margin_min_m
+    rec["zmp_margin_multibody_lipm_m"] = mz.margin_min_m
+    pat_f, ik_f, mz_f = dynamics_filter(hum, pat, ik)
+    rec["zmp_margin_multibody_m"] = mz_f.margin_min_m
+    rec["ik_filtered_foot_error_max_m"] = float(ik_f.foot_error_m.max())
+    rec["ik_filtered_com_error_max_m"] = float(ik_f.com_error_m.max())
     for cfg in configs:
-        r = simulate(hum, pat, ik, feedforward=cfg.feedforward, stabilize=cfg.stabilize)
+        pp, ii = (pat_f, ik_f) if cfg.filtered else (pat, ik)
+        r = simulate(hum, pp, ii, feedforward=cfg.feedforward, stabilize=cfg.stabilize)
         rs = r.summary()
         rec[cfg.name] = {k: (bool(v) if isinstance(v, bool) else float(v)) for k, v in rs.items()}
     rec["time_s"] = time.perf_counter() - t0
@@ -125,12 +134,13 @@ def _fmt_row(label: str, rec: dict[str, Any], cfg: str) -> str:
     g = rec["goal"]
     goal = f"({g[0]:.2f}, {g[1]:.2f}, {math.degrees(g[2]):.0f}°)"
     if "error" in rec:
-        return f"| {label} | {goal} | – | – | – | – | – | {rec['error'][:60]} | – | – |"
+        return f"| {label} | {goal} | – | – | – | – | – | – | {rec['error'][:60]} | – | – |"
     sim = rec[cfg]
     fell = "**fell**" if sim["fell"] else "no"
     return (
         f"| {label} | {goal} | {rec['sow']} | {rec['walk_time_s']:.1f} | "
-        f"{1000 * rec['zmp_margin_lipm_m']:.1f} | {1000 * rec['zmp_margin_multibody_m']:.1f} | "
+        f"{1000 * rec['zmp_margin_lipm_m']:.1f} | {1000 * rec['zmp_margin_multibody_lipm_m']:.1f} | "
+        f"{1000 * rec['zmp_margin_multibody_m']:.1f} | "
         f"{1000 * rec['ik_foot_error_max_m']:.4f} | {fell} | "
         f"{1000 * sim['final_position_error_m']:.1f} | "
         f"{math.degrees(sim['final_heading_error_rad']):.2f} |"
@@ -141,9 +151,10 @@ def table(records: list[tuple[str, dict[str, Any]]], cfg: str) -> str:
     """Markdown table of the records for one controller configuration."""
     head = (
         f"Controller: {cfg}\n\n"
-        "| goal | (x, y, θ) | SoW | walk [s] | ZMP margin LIPM [mm] | ZMP margin multibody [mm] | "
+        "| goal | (x, y, θ) | SoW | walk [s] | ZMP margin LIPM [mm] | "
+        "ZMP margin multibody, LIPM CoM [mm] | ZMP margin multibody, filtered CoM [mm] | "
         "IK foot err [mm] | fell | final pos err [mm] | final heading err [°] |\n"
-        "|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|"
     )
     return "\n".join([head, *(_fmt_row(lbl, rec, cfg) for lbl, rec in records)])
 

@@ -156,9 +156,7 @@ def load_talos() -> Humanoid:
     q_half = np.array(full.referenceConfigurations["half_sitting"], dtype=float)
     locked = [full.getJointId(n) for n in full.names[2:] if n.startswith(TALOS_LOCKED_PREFIXES)]
     model = pin.buildReducedModel(full, locked, q_half)
-    keep_idx = [
-        full.joints[full.getJointId(n)].idx_q for n in model.names[2:]
-    ]  # actuated joints kept
+    keep_idx = [full.joints[full.getJointId(n)].idx_q for n in model.names[2:]]  # actuated joints kept
     q_ref = np.concatenate([q_half[:7], q_half[keep_idx]])
     return Humanoid(
         name="talos",
@@ -352,9 +350,7 @@ def solve_stance_ik(
     errs = _task_errors(hum, q, tasks)
     for _ in range(iterations):
         lower, upper = _bounds(hum, q, None, dt_s=0.0, margin_rad=margin_rad)
-        dq, _ = _ik_step(
-            hum, q, tasks, lower=lower, upper=upper, w_base=1.0, w_posture=1e-3, damping=1e-6
-        )
+        dq, _ = _ik_step(hum, q, tasks, lower=lower, upper=upper, w_base=1.0, w_posture=1e-3, damping=1e-6)
         q = pin.integrate(hum.model, q, dq)
         errs = _task_errors(hum, q, tasks)
         if max(errs) < tol:

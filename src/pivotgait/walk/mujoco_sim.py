@@ -33,8 +33,8 @@ and the ankles are turned to bring the measured CoP to ``p_des``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -44,8 +44,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..footsteps import sole_corners
+from .dynamics import finite_difference_motion
 from .humanoid import Humanoid, IKResult
-from .pattern import WalkingPattern, polygon_signed_distance
+from .pattern import WalkingPattern, convex_hull, polygon_signed_distance
 
 __all__ = ["SimResult", "build_mjcf", "feedforward_torques", "simulate"]
 
@@ -108,11 +110,7 @@ def build_mjcf(
             pin.GeometryType.VISUAL,
             package_dirs=[str(hum.package_dir)],
         )
-        locked = [
-            hum.full_model.getJointId(n)
-            for n in hum.full_model.names[2:]
-            if not m.existJointName(n)
-        ]
+        locked = [hum.full_model.getJointId(n) for n in hum.full_model.names[2:] if not m.existJointName(n)]
         _, vis_red = pin.buildReducedModel(hum.full_model, vis, locked, hum.locked_q)
         seen: dict[tuple[str, str], str] = {}
         for g in vis_red.geometryObjects:
@@ -124,8 +122,7 @@ def build_mjcf(
                 name = f"mesh{len(seen)}"
                 seen[key] = name
                 assets.append(
-                    f"<mesh name={quoteattr(name)} file={quoteattr(str(path))} "
-                    f'scale="{_fmt(g.meshScale)}"/>'
+                    f'<mesh name={quoteattr(name)} file={quoteattr(str(path))} scale="{_fmt(g.meshScale)}"/>'
                 )
             pj = int(g.parentJoint)  # a joint of the reduced model
             geoms_by_joint.setdefault(pj, []).append(
@@ -150,11 +147,9 @@ def build_mjcf(
 
     def inertial(i: int) -> str:
         Y = m.inertias[i]
-        I = np.array(Y.inertia)
-        return (
-            f'<inertial pos="{_fmt(Y.lever)}" mass="{Y.mass:.9g}" '
-            f'fullinertia="{_fmt([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>'
-        )
+        inertia = np.array(Y.inertia)
+        full = [inertia[a, b] for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))]
+        return f'<inertial pos="{_fmt(Y.lever)}" mass="{Y.mass:.9g}" fullinertia="{_fmt(full)}"/>'
 
     def body(i: int) -> str:
         pl = m.jointPlacements[i]
@@ -166,7 +161,7 @@ def build_mjcf(
             f"<body name={quoteattr(m.names[i])} pos={quoteattr(_fmt(pl.translation))} "
             f"quat={quoteattr(_fmt(_quat_wxyz(pl.rotation)))}>",
             inertial(i),
-            f"<joint name={quoteattr(m.names[i])} type=\"hinge\" axis=\"{_AXES[kind]}\" "
+            f'<joint name={quoteattr(m.names[i])} type="hinge" axis="{_AXES[kind]}" '
             f'range="{lo:.9g} {hi:.9g}" limited="true" armature="{armature}" '
             f'damping="{joint_damping}"/>',
             *geoms_by_joint.get(i, []),
@@ -243,8 +238,6 @@ def feedforward_torques(
     the soles by the ZMP reference's position along the line joining them. The
     leg torques are the remaining rows of ``M a + h - J_c^T lambda``.
     """
-    from .dynamics import finite_difference_motion
-
     m, d = hum.model, hum.data
     v, a = finite_difference_motion(hum, ik.q, dt_s=pattern.dt_s)
     n = ik.q.shape[0]
@@ -376,6 +369,8 @@ def simulate(
     record_every: int = 1,
     impratio: float = 10.0,
     noslip_iterations: int = 0,
+    armature: float = 0.1,
+    joint_damping: float = 0.5,
 ) -> SimResult:
     """Play the joint trajectories in MuJoCo from a standing start.
 
@@ -395,6 +390,11 @@ def simulate(
         friction: sole friction coefficient.
         extra_time_s: keep simulating the final pose this long after the pattern [s].
         record_every: keep one control sample in this many (5 ms each).
+        impratio: see :func:`build_mjcf`.
+        noslip_iterations: see :func:`build_mjcf`.
+        armature: rotor inertia of every leg joint [kg m^2] (in the model and in
+            the feed-forward).
+        joint_damping: viscous joint friction [N m s/rad] (model and feed-forward).
     """
     model = mujoco.MjModel.from_xml_string(
         build_mjcf(
@@ -406,6 +406,8 @@ def simulate(
             noslip_iterations=noslip_iterations,
             kp=kp,
             kd=kd,
+            armature=armature,
+            joint_damping=joint_damping,
         )
     )
     data = mujoco.MjData(model)
@@ -416,7 +418,12 @@ def simulate(
     n_plan = qref.shape[0]
     n_extra = round(extra_time_s / dt)
     n = n_plan + n_extra
-    tau_ff = feedforward_torques(hum, ik, pattern) if feedforward else np.zeros((n_plan, nj))
+    if feedforward:
+        # rigid-body torques, plus what the rotor inertia and the joint friction take
+        v_fd, a_fd = finite_difference_motion(hum, ik.q, dt_s=pattern.dt_s)
+        tau_ff = feedforward_torques(hum, ik, pattern) + armature * a_fd[:, 6:] + joint_damping * v_fd[:, 6:]
+    else:
+        tau_ff = np.zeros((n_plan, nj))
     vref = np.zeros((n_plan, hum.model.nv))
     for k in range(1, n_plan):
         vref[k] = pin.difference(hum.model, qref[k - 1], qref[k]) / dt
@@ -459,7 +466,7 @@ def simulate(
         v_cmd = vref[kk, 6:].copy() if k < n_plan else np.zeros(nj)
         ff = tau_ff[kk] if k < n_plan else tau_ff[-1]
         # measurements at the control tick
-        forces, cop, per_foot = _contact_state(model, data, geom_l, geom_r)
+        cop, per_foot = _contact_state(model, data, geom_l, geom_r)
         c = np.array(data.subtree_com[1])
         dc = (c - c_prev) / dt if k > 0 else np.zeros(3)
         c_prev = c
@@ -499,9 +506,7 @@ def simulate(
             target = q_cmd + (j / sub) * q_next
             data.ctrl[:] = target + (kd * v_cmd + ff) / kp
             mujoco.mj_step(model, data)
-        torque_ratio = max(
-            torque_ratio, float(np.max(np.abs(data.actuator_force) / effort))
-        )
+        torque_ratio = max(torque_ratio, float(np.max(np.abs(data.actuator_force) / effort)))
         joint_err = max(joint_err, float(np.max(np.abs(data.qpos[7:] - qref[kk, 7:]))))
         com_err = max(com_err, float(np.hypot(*(c[:2] - pattern.com[kk, :2]))))
         base_z = float(data.qpos[2])
@@ -520,12 +525,8 @@ def simulate(
                 for side, site in (("left", site_l), ("right", site_r)):
                     if per_foot[side][0] > 1.0:
                         p, yaw = _sole_world(data, site)
-                        from ..footsteps import sole_corners
-
                         polys.append(sole_corners(p[0], p[1], yaw, length_m=L, width_m=W))
                 if polys:
-                    from .pattern import convex_hull
-
                     out_margin[ri] = polygon_signed_distance(cop, convex_hull(np.vstack(polys)))
             ri += 1
         if fell and k * dt > fall_t + 0.5:
@@ -564,10 +565,11 @@ def simulate(
 
 def _contact_state(
     model: Any, data: Any, geom_l: int, geom_r: int
-) -> tuple[float, FloatArray | None, dict[str, tuple[float, FloatArray | None]]]:
-    """Total normal force, CoP, and per-foot (normal force, CoP) from the contacts."""
+) -> tuple[FloatArray | None, dict[str, tuple[float, FloatArray | None]]]:
+    """Centre of pressure and per-foot (normal force [N], CoP [m]) from the contacts."""
     f6 = np.zeros(6)
-    acc = {"left": [0.0, np.zeros(2)], "right": [0.0, np.zeros(2)]}
+    force = {"left": 0.0, "right": 0.0}
+    moment = {"left": np.zeros(2), "right": np.zeros(2)}
     for i in range(data.ncon):
         con = data.contact[i]
         g = {con.geom1, con.geom2}
@@ -576,18 +578,13 @@ def _contact_state(
             continue
         mujoco.mj_contactForce(model, data, i, f6)
         frame = np.array(con.frame).reshape(3, 3)
-        fw = frame.T @ f6[:3]
-        fz = abs(fw[2])
-        acc[side][0] = float(acc[side][0]) + fz  # type: ignore[arg-type]
-        acc[side][1] = acc[side][1] + fz * np.array(con.pos[:2])  # type: ignore[operator]
+        fz = abs(float((frame.T @ f6[:3])[2]))
+        force[side] += fz
+        moment[side] = moment[side] + fz * np.array(con.pos[:2])
     per: dict[str, tuple[float, FloatArray | None]] = {}
-    total = 0.0
-    moment = np.zeros(2)
     for side in ("left", "right"):
-        fz_side = float(acc[side][0])  # type: ignore[arg-type]
-        mom = np.asarray(acc[side][1], dtype=float)
-        per[side] = (fz_side, mom / fz_side if fz_side > 1e-6 else None)
-        total += fz_side
-        moment += mom
-    cop = moment / total if total > 1e-6 else None
-    return total, cop, per
+        f = force[side]
+        per[side] = (f, moment[side] / f if f > 1e-6 else None)
+    total = force["left"] + force["right"]
+    cop = (moment["left"] + moment["right"]) / total if total > 1e-6 else None
+    return cop, per

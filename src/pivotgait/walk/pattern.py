@@ -191,9 +191,7 @@ class PreviewController:
             X = Ac.T @ X
         self.Gd = gd
 
-    def run(
-        self, zmp_ref: FloatArray, *, x0: FloatArray | None = None
-    ) -> tuple[FloatArray, FloatArray]:
+    def run(self, zmp_ref: FloatArray, *, x0: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
         """Simulate the closed loop over a reference.
 
         The reference is extended with its last value beyond its end for the
@@ -300,9 +298,7 @@ def _validate_footsteps(footsteps: Sequence[Footstep]) -> list[Footstep]:
     return steps
 
 
-def build_schedule(
-    n_footsteps: int, *, robot: Robot, t_start_s: float, t_end_s: float
-) -> list[Phase]:
+def build_schedule(n_footsteps: int, *, robot: Robot, t_start_s: float, t_end_s: float) -> list[Phase]:
     """Phases for a footstep list of ``n_footsteps`` entries.
 
     Args:
@@ -429,9 +425,7 @@ class WalkingPattern:
     def zmp_margins(self, *, which: Literal["lipm", "ref"] = "lipm") -> FloatArray:
         """Signed distance of the ZMP to the support polygon at every sample [m]."""
         pts = self.zmp if which == "lipm" else self.zmp_ref
-        return np.array(
-            [polygon_signed_distance(pts[k], self.support_polygon(k)) for k in range(self.n)]
-        )
+        return np.array([polygon_signed_distance(pts[k], self.support_polygon(k)) for k in range(self.n)])
 
     def check(
         self,
@@ -577,8 +571,7 @@ def walking_pattern(
             raise InputError(f"{name} must be a finite number > 0 [s], got {value!r}")
     if t_shift_s > min(t_start_s, t_end_s):
         raise InputError(
-            f"t_shift_s = {t_shift_s} must not exceed t_start_s = {t_start_s} "
-            f"or t_end_s = {t_end_s}"
+            f"t_shift_s = {t_shift_s} must not exceed t_start_s = {t_start_s} or t_end_s = {t_end_s}"
         )
     if dt_s > min(robot.t_single_s, robot.t_double_s, t_shift_s):
         raise InputError(f"dt_s = {dt_s} is longer than a phase of the schedule")
