@@ -26,10 +26,11 @@ def render_gif(
     sim: SimResult,
     path: str | Path,
     *,
-    fps: float = 20.0,
-    width: int = 480,
-    height: int = 360,
+    fps: float = 10.0,
+    width: int = 400,
+    height: int = 300,
     distance_m: float = 3.2,
+    shadows: bool = False,
 ) -> Path:
     """Render the simulated walk to a GIF, the plan's footprints drawn on the floor.
 
@@ -42,6 +43,7 @@ def render_gif(
         width: image width [px].
         height: image height [px].
         distance_m: camera distance from the robot [m].
+        shadows: render shadows (about 3 times slower with a software OpenGL).
 
     Returns:
         The path written.
@@ -72,6 +74,8 @@ def render_gif(
         look = 0.5 * np.array(data.qpos[:2]) + 0.5 * centre
         cam.lookat[:] = [look[0], look[1], 0.6]
         renderer.update_scene(data, camera=cam)
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
         frames.append(renderer.render().copy())
     renderer.close()
     out = Path(path)

@@ -6,7 +6,9 @@ for the TALOS profile, turns each plan into a walking pattern, solves the
 whole-body IK, computes the multibody ZMP, plays it in MuJoCo, and writes
 ``walks.json`` and ``walks.md`` (one row per goal). ``--ablation`` also plays
 every walk without the stabiliser, without the feed-forward torques, and
-without both. Needs the ``[sim]`` extra.
+without both. ``--gif A`` (or ``B``) instead walks that target once through the
+whole chain and writes the pattern files, ``walk_<label>.gif`` (the model walking
+over its footprints) and ``tracking_<label>.png``. Needs the ``[sim]`` extra.
 """
 
 from __future__ import annotations
@@ -159,17 +161,37 @@ def table(records: list[tuple[str, dict[str, Any]]], cfg: str) -> str:
     return "\n".join([head, *(_fmt_row(lbl, rec, cfg) for lbl, rec in records)])
 
 
+def _render_target(hum: Humanoid, robot: Robot, label: str, out: Path) -> int:
+    from .. import plan as plan_fn
+    from . import write_walk
+    from .anim import plot_tracking, render_gif
+
+    goal, turn = GOALS_AB[label]
+    start = (0.0, 0.0, 0.0, robot.l_min_m, robot.l_min_m)
+    p = plan_fn(goal, start=start, robot=robot, turn=turn)
+    pat, ik, _ = dynamics_filter(hum, walking_pattern(p.footsteps, robot=robot))
+    write_walk(pat, out)
+    sim = simulate(hum, pat, ik)
+    plot_tracking(pat, sim).savefig(out / f"tracking_{label}.png", dpi=100)
+    gif = render_gif(hum, pat, sim, out / f"walk_{label}.gif")
+    print(json.dumps({"gif": str(gif), **sim.summary()}, allow_nan=True))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: see the module docstring."""
     ap = argparse.ArgumentParser(prog="python -m pivotgait.walk.evaluate")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--n-random", type=int, default=20)
     ap.add_argument("--ablation", action="store_true")
+    ap.add_argument("--gif", choices=sorted(GOALS_AB), help="render one target instead")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot = talos_profile()
     hum = load_talos()
+    if args.gif:
+        return _render_target(hum, robot, args.gif, out)
     configs = CONFIGS if args.ablation else CONFIGS[:1]
     jobs: list[tuple[str, tuple[float, float, float], str | None]] = [
         (k, g, t) for k, (g, t) in GOALS_AB.items()
