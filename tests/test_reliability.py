@@ -378,3 +378,17 @@ if __name__ == "__main__":  # regenerate the table: python tests/test_reliabilit
 
     with tempfile.TemporaryDirectory() as d:
         print(render_table(Path(d)))
+
+
+def test_fuzz_harness_smoke() -> None:
+    """A short run of tests/fuzz/fuzz_cli.py (the 10-minute run is by hand)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent / "fuzz" / "fuzz_cli.py"
+    spec = importlib.util.spec_from_file_location("fuzz_cli", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run(0.0, examples=15)
+    assert res["counts"]["cli"] >= 15 and res["counts"]["toml"] >= 15
+    assert res["findings"] == []
