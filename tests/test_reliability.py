@@ -14,6 +14,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +85,19 @@ def cases(draw: st.DrawFn) -> dict[str, Any]:
     }
 
 
+_LOG = os.environ.get("PIVOTGAIT_PROPERTY_LOG")  # progress of a long run by hand
+_TALLY = {"examples": 0, "plans": 0, "infeasible": 0}
+_T0 = time.monotonic()
+
+
+def _tally(out: object) -> None:
+    _TALLY["examples"] += 1
+    _TALLY["plans" if isinstance(out, pivotgait.Plan) else "infeasible"] += 1
+    if _LOG and _TALLY["examples"] % 100 == 0:
+        with open(_LOG, "a") as fh:
+            fh.write(json.dumps({**_TALLY, "elapsed_s": round(time.monotonic() - _T0, 1)}) + "\n")
+
+
 def _outcome(case: dict[str, Any]) -> pivotgait.Plan | InfeasibleError:
     kw = dict(case)
     goal = kw.pop("goal")
@@ -103,6 +117,7 @@ def _outcome(case: dict[str, Any]) -> pivotgait.Plan | InfeasibleError:
 def test_property_plan_or_infeasible(case: dict[str, Any]) -> None:
     """Anything but a checked plan or an InfeasibleError (e.g. another exception) fails."""
     out = _outcome(case)
+    _tally(out)
     if isinstance(out, InfeasibleError):
         assert str(out)
         assert len(out.attempts) >= 1
