@@ -224,9 +224,10 @@ def _sample(
 
     Returns:
         ``(feet, theta)``: final left feet [m], shape ((chains + pushed) * sweeps, 2),
-        final segment angles ``theta^k`` [rad], the final states of the directional
-        chains, shape (pushed, n), and their directions [rad], shape (pushed,). Every
-        sample meets every limit of the planner (the goal aside).
+        final segment angles ``theta^k`` [rad], the final states of all chains, shape
+        (chains + pushed, n) (the directional ones last), and the directions of the
+        directional chains [rad], shape (pushed,). Every sample meets every limit of
+        the planner (the goal aside).
     """
     rng = np.random.default_rng(seed)
     prob = _problem(k, robot, np.asarray(start, dtype=float))
@@ -285,7 +286,7 @@ def _sample(
         F, _ = _feet_batch(prob, Z)
         feet_out.append(F[:, m].copy())
         th_out.append(prob.start[2] + Z @ a_theta)
-    return np.concatenate(feet_out), np.concatenate(th_out), Z[P].copy(), ang
+    return np.concatenate(feet_out), np.concatenate(th_out), Z.copy(), ang
 
 
 _INF = 1e30
@@ -506,9 +507,10 @@ def reachable_region(
         seed: random seed.
         extra: per-ray initial guesses for the trace (see :func:`trace_far_boundary`).
     """
-    feet, th, zp, dirs = _sample(
+    feet, th, z_all, dirs = _sample(
         k, robot=robot, start=start, chains=chains, pushed=pushed, sweeps=sweeps, seed=seed
     )
+    zp = z_all[chains:]
     x0, y0 = float(start[0]), float(start[1])
     xs = np.arange(x0 - extent_m, x0 + extent_m + 1e-9, cell_m)
     ys = np.arange(y0 - extent_m, y0 + extent_m + 1e-9, cell_m)

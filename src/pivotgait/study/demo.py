@@ -8,9 +8,9 @@
 * ``fig12.png/.svg``: Fig. 12, energy over the null-space iterations for target A,
   single support (Eq. 25) and whole walk with double supports, plus the check over
   random goals (``fig12_random.csv``);
-* ``sec5.png/.svg``: the experiment's targets of Sec. V with the start-goal line;
-* ``reach.png/.svg``: k-step reachable regions, k = 1..4; ``heatmap.png/.svg``: the
-  minimal SoW over a grid of goals;
+* ``sec5.png``: the experiment's targets of Sec. V with the start-goal line;
+* ``reach.png``: k-step reachable regions, k = 1..4; ``heatmap.png``: the minimal
+  SoW over a grid of goals;
 * ``plans.md`` and ``plans.csv``: the table of every plan; ``summary.json``;
 * ``report.md``: all of it, with where the results agree with the paper and where not.
 """
@@ -23,7 +23,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ from ..energy import swing_integrals, swing_rho_prime
 from ..robot import HRP2
 from .experiment import COL_B, COL_E, COL_P, Case, CaseResult, fig11_cases, run_case, sec5_cases
 from .fig12 import DescentTrace, agreement_stats, random_goal_job, random_goals, trace_for_plan
+from .tables import markdown_table, table_rows, write_csv
 
 __all__ = ["DEFAULT_OUT", "demo_config", "run_demo"]
 
@@ -98,14 +99,33 @@ class _Bar:
             self.progress.advance(self.tasks[key], n)
 
 
-def _save(fig: Any, out: Path, stem: str) -> list[str]:
+def _save(fig: Any, out: Path, stem: str, *, dpi: int = 130, svg: bool = True) -> list[str]:
     from ..plot import save_figure
 
     paths = []
-    for ext in ("png", "svg"):
-        save_figure(fig, out / f"{stem}.{ext}")
+    for ext in ("png", "svg") if svg else ("png",):
+        save_figure(fig, out / f"{stem}.{ext}", dpi=dpi)
         paths.append(f"{stem}.{ext}")
     return paths
+
+
+def _figure_job(name: str, out: str, args: tuple[Any, ...]) -> list[str]:
+    """Draw and write one figure of the study (runs in a worker process)."""
+    from .fig11 import plot_fig11, plot_sec5
+    from .fig12 import plot_fig12
+
+    o = Path(out)
+    if name == "fig11":
+        return _save(plot_fig11(*args), o, "fig11", dpi=110)
+    if name == "fig12":
+        return _save(plot_fig12(*args, robot=HRP2), o, "fig12")
+    if name == "sec5":
+        return _save(plot_sec5(*args), o, "sec5", svg=False)
+    if name == "reach":
+        return _save(reach.plot_regions(*args), o, "reach", svg=False)
+    if name == "heatmap":
+        return _save(reach.plot_heatmap(*args), o, "heatmap", svg=False)
+    raise ValueError(name)
 
 
 def _printed_vs_solved_example() -> dict[str, float]:
@@ -151,6 +171,7 @@ def run_demo(
     xs, ys, grid = reach.grid_goals(n=cfg["heat_n"])
     ks = (1, 2, 3, 4)
     results: dict[str, CaseResult] = {}
+    files: list[str] = []
     traces: list[DescentTrace] = []
     failures: list[str] = []
     heat_res: list[Any] = [None] * len(grid)
@@ -173,7 +194,6 @@ def run_demo(
         for i, g in enumerate(grid):
             futs.append(("heat", i, pool.submit(reach.plan_sow_job, g)))
         pending = {f[2]: f for f in futs}
-        from concurrent.futures import FIRST_COMPLETED, wait
 
         reg_by_k: dict[int, reach.Region] = {}
         while pending:
@@ -194,46 +214,49 @@ def run_demo(
                     reg_by_k[key] = res
                 bar.advance(kind)
         regions = [reg_by_k[k] for k in ks]
-    for prev_r, reg in zip(regions[:-1], regions[1:], strict=True):
-        reg.mask |= prev_r.mask  # a plan of k-1 SoW plus one in place is a plan of k SoW
-    t_plan = time.perf_counter() - t0
+        for prev_r, reg in zip(regions[:-1], regions[1:], strict=True):
+            reg.mask |= prev_r.mask  # a plan of k-1 SoW plus one in place is a plan of k SoW
+        t_plan = time.perf_counter() - t0
 
-    # Sec. V target A is Fig. 11 target A (same goal, no turn): reuse its plans
-    for col in (COL_B, COL_E, COL_P):
-        src = next(r for r in results.values() if r.case.group == "fig11" and r.case.target == "A" and r.case.column == col)
-        c = Case("sec5", "A", src.case.goal, None, col)
-        results[c.key] = CaseResult(
-            case=c, plan=src.plan, error=src.error, A=src.A, A_prime=src.A_prime,
-            A_prime_printed=src.A_prime_printed, A_printed=src.A_printed, static_A=src.static_A,
-            static_A_prime=src.static_A_prime, violations=src.violations,
-        )
-    ordered = [results[c.key] for c in fig11_cases() + sec5_cases()]
-
-    files: list[str] = []
-    from .fig11 import plot_fig11, plot_sec5
-    from .fig12 import plot_fig12
-    from .tables import markdown_table, table_rows, write_csv
-
-    # Fig. 11
-    fig11_res = {(r.case.target, r.case.column): r for r in ordered if r.case.group == "fig11" and r.case.column != COL_P}
-    files += _save(plot_fig11(fig11_res), out, "fig11")
-    # Fig. 12
-    a_plan = results[Case("fig11", "A", (1.0, 1.0, 0.0), None, COL_B).key].plan
-    trace_a = trace_for_plan(a_plan, iterations=cfg["fig12_iterations"]) if a_plan is not None else None
-    stats = agreement_stats(traces)
-    stats["failed_goals"] = float(len(failures))
-    if trace_a is not None:
-        files += _save(plot_fig12(trace_a, stats, robot=HRP2), out, "fig12")
-    _write_random_csv(out / "fig12_random.csv", traces)
-    files.append("fig12_random.csv")
-    # Sec. V
-    sec5 = [r for r in ordered if r.case.group == "sec5" and r.case.column == COL_E]
-    files += _save(plot_sec5(sec5), out, "sec5")
-    # reachable regions and heat map
-    hm = reach.heatmap_from_results(xs, ys, 0.0, heat_res)
-    files += _save(reach.plot_regions(regions), out, "reach")
-    files += _save(reach.plot_heatmap(hm, regions), out, "heatmap")
-    consistency = _heat_consistency(hm, regions)
+        # Sec. V target A is Fig. 11 target A (same goal, no turn): reuse its plans
+        for col in (COL_B, COL_E, COL_P):
+            src = results[Case("fig11", "A", (1.0, 1.0, 0.0), None, col).key]
+            c = Case("sec5", "A", src.case.goal, None, col)
+            results[c.key] = CaseResult(
+                case=c, plan=src.plan, error=src.error, A=src.A, A_prime=src.A_prime,
+                A_prime_printed=src.A_prime_printed, A_printed=src.A_printed, static_A=src.static_A,
+                static_A_prime=src.static_A_prime, violations=src.violations,
+            )
+        ordered = [results[c.key] for c in fig11_cases() + sec5_cases()]
+        a_plan = results[Case("fig11", "A", (1.0, 1.0, 0.0), None, COL_B).key].plan
+        trace_a = trace_for_plan(a_plan, iterations=cfg["fig12_iterations"]) if a_plan is not None else None
+        stats = agreement_stats(traces)
+        stats["failed_goals"] = float(len(failures))
+        hm = reach.heatmap_from_results(xs, ys, 0.0, heat_res)
+        # figures, drawn in parallel by the workers
+        fig11_res = {
+            (r.case.target, r.case.column): r
+            for r in ordered
+            if r.case.group == "fig11" and r.case.column != COL_P
+        }
+        sec5 = [r for r in ordered if r.case.group == "sec5" and r.case.column == COL_E]
+        jobs: list[tuple[str, tuple[Any, ...]]] = [
+            ("fig11", (fig11_res,)),
+            ("sec5", (sec5,)),
+            ("reach", (regions,)),
+            ("heatmap", (hm, regions)),
+        ]
+        if trace_a is not None:
+            jobs.append(("fig12", (trace_a, stats)))
+        bar.add("figures", "figures (PNG + SVG)", len(jobs))
+        fig_futs = [pool.submit(_figure_job, name, str(out), args) for name, args in jobs]
+        _write_random_csv(out / "fig12_random.csv", traces)
+        files.append("fig12_random.csv")
+        consistency = _heat_consistency(hm, regions)
+        for fut in as_completed(fig_futs):
+            files += fut.result()
+            bar.advance("figures")
+    timings: dict[str, float] = {"planning": t_plan, "figures": time.perf_counter() - t0 - t_plan}
     # tables
     rows = table_rows(ordered)
     (out / "plans.md").write_text(markdown_table(rows), encoding="utf-8")
@@ -268,6 +291,7 @@ def run_demo(
             **consistency,
         },
         "energy_example": _printed_vs_solved_example(),
+        "timings_s": timings,
     }
     from .report import write_report
 

@@ -8,7 +8,12 @@ parts, the planning time and the limit check.
 
 Columns (Fig. 11): ``"f_B"`` plans with Eq. 27 alone (``energy=False``);
 ``"f_A'+f_B"`` adds the energy of Eq. 25 (``energy=True``, solved model);
-``"f_A'+f_B printed"`` optimises Eq. 25 evaluated with the printed Eq. 24.
+``"f_A'+f_B printed"`` optimises Eq. 25 evaluated with the printed Eq. 24, with
+the energy weight divided by the ratio of the two models' dynamic energy on a
+reference swing (:func:`printed_weight`), so that both energy columns trade
+energy against Eq. 27 alike. (At the default weight unscaled, the printed
+model's dynamic term, about 160 times larger, dominates Eq. 27 and the planner
+needs more SoW: 6 instead of 4 for target A, 10 instead of 6 for B.)
 """
 
 from __future__ import annotations
@@ -17,11 +22,14 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..energy import swing_integrals, swing_rho_prime
 from ..plan import Plan, plan_energy
 from ..problem import Objective
+from ..robot import HRP2, Robot
 
 __all__ = [
     "COLUMNS",
+    "printed_weight",
     "Case",
     "CaseResult",
     "fig11_cases",
@@ -118,6 +126,21 @@ def sec5_cases() -> list[Case]:
     return [Case("sec5", t, g, None, col) for t, g in targets for col in COLUMNS]
 
 
+def printed_weight(robot: Robot = HRP2, *, L_m: float = 0.115, u_rad: float = math.pi / 3) -> float:
+    """Energy weight of the printed-model column [1/s].
+
+    The default ``w_energy`` times ``dyn_solved / dyn_printed``, the ratio of the
+    part of rho' above static of one reference swing (``L1 = L2 = L_m`` [m], pivot
+    ``u_rad`` [rad]; HRP-2: about 1/161) under the two models.
+    """
+    dyn = []
+    for v in ("solved", "printed"):
+        it = swing_integrals(robot, variant=v)  # type: ignore[arg-type]
+        rho, _, _ = swing_rho_prime(L_m, L_m, u_rad, integrals=it)
+        dyn.append(float(rho) - it.static)
+    return Objective().w_energy * dyn[0] / dyn[1]
+
+
 def run_case(case: Case) -> CaseResult:
     """Plan one case and evaluate its energies (runs in a worker process).
 
@@ -126,7 +149,9 @@ def run_case(case: Case) -> CaseResult:
     import pivotgait
 
     energy = case.column != COL_B
-    objective = Objective(variant="printed") if case.column == COL_P else None
+    objective = (
+        Objective(variant="printed", w_energy=printed_weight()) if case.column == COL_P else None
+    )
     res = CaseResult(case)
     try:
         p = pivotgait.plan(case.goal, energy=energy, turn=case.turn, objective=objective)

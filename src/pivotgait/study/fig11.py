@@ -54,6 +54,8 @@ def plot_fig11(results: dict[tuple[str, str], CaseResult]) -> Any:
 
     targets = sorted({t for t, _ in results})
     fig = new_figure(width_in=10.5, height_in=5.0 * len(targets))
+    fig.set_layout_engine(None)  # fixed margins: constrained layout costs seconds on this figure
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.95, bottom=0.05, hspace=0.28, wspace=0.18)
     axes = np.atleast_2d(fig.subplots(len(targets), 2))
     for i, t in enumerate(targets):
         pair = [results.get((t, COL_B)), results.get((t, COL_E))]
@@ -69,9 +71,7 @@ def plot_fig11(results: dict[tuple[str, str], CaseResult]) -> Any:
             ax.set_xlim(*xl)
             ax.set_ylim(*yl)
             ax.set_aspect("equal", adjustable="box")
-    fig.legend(
-        handles=legend_handles(), loc="outside lower center", ncols=4, fontsize=8, frameon=False
-    )
+    fig.legend(handles=legend_handles(), loc="lower center", ncols=4, fontsize=8, frameon=False)
     fig.suptitle(
         "Fig. 11: gait planning from (0, 0, 0, 0.19 m, 0.19 m); left f_B only, right f_A' + f_B "
         "(step numbers: 0, 1 = initial feet)",

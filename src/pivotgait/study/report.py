@@ -100,9 +100,9 @@ def write_report(
         ("fig11.png / .svg", "Fig. 11: targets A, B, C; left f_B only, right f_A' + f_B"),
         ("fig12.png / .svg", "Fig. 12: energy over the null-space iterations, target A; random-goal check"),
         ("fig12_random.csv", "per random goal: energies first/last, sign agreement, Spearman, min cosine"),
-        ("sec5.png / .svg", "Sec. V targets (1, 1, 0) and (1, 1, -π/2) with the start-goal line (Fig. 13)"),
-        ("reach.png / .svg", "k-step reachable regions of the left foot, k = 1..4"),
-        ("heatmap.png / .svg", "minimal SoW found by the planner over a grid of goals (θ = 0)"),
+        ("sec5.png", "Sec. V targets (1, 1, 0) and (1, 1, -π/2) with the start-goal line (Fig. 13)"),
+        ("reach.png", "k-step reachable regions of the left foot, k = 1..4"),
+        ("heatmap.png", "minimal SoW found by the planner over a grid of goals (θ = 0)"),
         ("plans.md / plans.csv", "the table of every plan (below)"),
         ("summary.json", "all numbers of this report"),
     ):
