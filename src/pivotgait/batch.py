@@ -316,9 +316,9 @@ def _iter_dask(
 
     client, created = _dask_client(scheduler)
     try:
-        kw_future = client.scatter(dict(kwargs), broadcast=True)
+        kw = dict(kwargs)  # small (a Robot, a few options): sent with each task
         futures = [
-            client.submit(_dask_task, goal, start, plan_fn, kw_future, pure=False)
+            client.submit(_dask_task, goal, start, plan_fn, kw, pure=False)
             for goal, start in tasks
         ]
         where = {fut.key: pos for pos, fut in enumerate(futures)}
