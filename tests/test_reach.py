@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 
@@ -69,7 +70,7 @@ def test_traced_boundary_points_are_valid_and_beyond_samples() -> None:
     prob = _problem(3)
     feet, _, Z, dirs = reach._sample(3, chains=40, pushed=16, sweeps=3, seed=1)
     c = np.array([0.095, 0.0])
-    phi, pts, zs = reach.trace_far_boundary(prob, c, Z[40:], dirs, rays=4)
+    _, pts, zs = reach.trace_far_boundary(prob, c, Z[40:], dirs, rays=4)
     for i, z in enumerate(zs):
         assert z is not None
         assert check_footsteps(prob.footsteps(z), robot=HRP2) == []
@@ -83,7 +84,7 @@ def test_traced_boundary_points_are_valid_and_beyond_samples() -> None:
 
 def test_regions_grow_with_k() -> None:
     regs = reach.reachable_regions((1, 2, 3), **QUICK)
-    for a, b in zip(regs[:-1], regs[1:], strict=True):
+    for a, b in itertools.pairwise(regs):
         assert np.all(b.mask[a.mask])
         assert b.area_m2 > a.area_m2
 

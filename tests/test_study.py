@@ -47,7 +47,7 @@ def test_walk_energy_is_a_continuous_lipm_motion_and_integrates(plan_a_fb: pivot
         np.testing.assert_allclose(va, vb, atol=2e-3)
     # int f^2 dt by quadrature of the sampled motion equals the closed form
     E = 0.0
-    for j, D in enumerate(m.durations):
+    for j in range(len(m.durations)):
         tt = t[j * n : (j + 1) * n] - t[j * n]
         cc = c[j * n : (j + 1) * n]
         acc = np.gradient(np.gradient(cc, tt, axis=0), tt, axis=0)[3:-3]

@@ -16,7 +16,12 @@ from pivotgait.errors import InputError
 from pivotgait.footsteps import Footstep, wrap_angle
 from pivotgait.robot import HRP2
 from pivotgait.walk import walking_pattern, write_walk
-from pivotgait.walk.pattern import PreviewController, convex_hull, polygon_signed_distance
+from pivotgait.walk.pattern import (
+    PreviewController,
+    convex_hull,
+    polygon_gap,
+    polygon_signed_distance,
+)
 
 W = 0.19  # initial foot distance of the planner's default start [m]
 
@@ -336,3 +341,24 @@ def test_write_walk_csv_json_plots(tmp_path) -> None:  # type: ignore[no-untyped
     assert len(sched) == len(pat.phases)
     # PNG signature
     assert (tmp_path / "out" / "walk_top.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_polygon_gap() -> None:
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert polygon_gap(sq, sq + np.array([1.5, 0.0])) == pytest.approx(0.5)
+    assert polygon_gap(sq, sq + np.array([0.75, 0.75])) == pytest.approx(-0.25)
+    # a cross of two thin rectangles: no vertex inside the other, still overlapping
+    thin = np.array([[-1.0, -0.1], [1.0, -0.1], [1.0, 0.1], [-1.0, 0.1]])
+    assert polygon_gap(thin, thin[:, ::-1][[0, 3, 2, 1]]) < 0.0
+
+
+def test_swing_clearance_flags_a_swing_over_the_stance_foot() -> None:
+    # a normal forward walk keeps the soles apart; a cross-over step does not
+    assert walking_pattern(straight(3), robot=HRP2).check().swing_clearance_m > 0.03
+    cross = [
+        Footstep("left", 0.0, 0.0, math.pi / 2),
+        Footstep("right", W, 0.0, math.pi / 2),
+        Footstep("left", 2 * W, 0.25, math.pi / 2),  # lands to the right of the right foot
+    ]
+    chk = walking_pattern(cross, robot=HRP2).check()
+    assert chk.swing_clearance_m < 0.0

@@ -117,6 +117,7 @@ def plot_plan(
     r = plan.robot
     L, W = r.sole_length_m, r.sole_width_m
     F = np.array([(f.x, f.y) for f in plan.footsteps])
+    placed: list[tuple[float, float]] = []
     for i, f in enumerate(plan.footsteps):
         color = LEFT_COLOR if f.side == "left" else RIGHT_COLOR
         initial = i < 2
@@ -140,9 +141,16 @@ def plot_plan(
             color=color, lw=1.0, zorder=3,
         )
         if numbers:
+            # a foot that steps in place gets its number moved along its sole, not on top
+            lx, ly = f.x - 0.2 * L * tx, f.y - 0.2 * L * ty
+            for _ in range(6):
+                if all(math.hypot(lx - px, ly - py) > 0.035 for px, py in placed):
+                    break
+                lx, ly = lx + 0.12 * L * tx, ly + 0.12 * L * ty
+            placed.append((lx, ly))
             ax.text(
-                f.x - 0.2 * L * tx, f.y - 0.2 * L * ty, str(i), ha="center", va="center",
-                fontsize=number_size_pt, color="black", zorder=5,
+                lx, ly, str(i), ha="center", va="center", fontsize=number_size_pt, color="black",
+                zorder=5,
             )
     if path:
         ax.plot(F[:, 0], F[:, 1], color=PATH_COLOR, lw=0.7, ls="-", marker=".", ms=3, zorder=3)

@@ -31,6 +31,7 @@ outer bound).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -446,8 +447,9 @@ def trace_far_boundary(
         if starts.shape[0]:
             j = int(np.argmin(np.abs(np.angle(np.exp(1j * (start_dirs - ph))))))
             attempt(i, starts[j])
-        if extra is not None and extra[i] is not None:
-            attempt(i, extra[i])
+        ez = extra[i] if extra is not None else None
+        if ez is not None:
+            attempt(i, ez)
     # a ray that ends well short of a neighbour (a local optimum) restarts from the neighbour
     for i in range(rays):
         for jn in ((i - 1) % rays, (i + 1) % rays):
@@ -542,9 +544,10 @@ def reachable_region(
         far = order[first]
         r_max = np.full(nb, np.nan)
         r_max[j[far]] = rr[far]
-        phi = np.arange(nb) * (2 * math.pi / nb)
+        phi = np.asarray(np.arange(nb) * (2 * math.pi / nb), dtype=float)
         poly = cand[far][np.argsort(ang[far])]
-        if poly.shape[0] >= 3 and mask[int(round((c[1] - ys[0]) / cell_m)), int(round((c[0] - xs[0]) / cell_m))]:
+        ci, cj = round((c[0] - xs[0]) / cell_m), round((c[1] - ys[0]) / cell_m)
+        if poly.shape[0] >= 3 and mask[cj, ci]:
             from matplotlib.path import Path as MplPath
 
             gx, gy = np.meshgrid(xs, ys)
@@ -602,7 +605,7 @@ def reachable_regions(
             reg = reachable_region(k, extra=extra, **options)
             out.append(reg)
             prev = reg
-    for prev_r, reg in zip(out[:-1], out[1:], strict=True):
+    for prev_r, reg in itertools.pairwise(out):
         if prev_r.k == reg.k - 1 and prev_r.mask.shape == reg.mask.shape:
             reg.mask |= prev_r.mask
     return out
@@ -772,7 +775,8 @@ def plot_heatmap(hm: HeatMap, regions: list[Region] | None = None) -> Any:
         for i, x in enumerate(hm.xs):
             v = hm.sow[j, i]
             txt = "–" if not np.isfinite(v) else f"{int(v)}" + ("" if hm.ok[j, i] else "!")
-            ax.text(x, y, txt, ha="center", va="center", fontsize=7, color="white" if v < 0.6 * kmax else "black")
+            colr = "white" if v < 0.6 * kmax else "black"
+            ax.text(x, y, txt, ha="center", va="center", fontsize=7, color=colr)
     if regions:
         from matplotlib.lines import Line2D
 
@@ -785,6 +789,8 @@ def plot_heatmap(hm: HeatMap, regions: list[Region] | None = None) -> Any:
     cb = fig.colorbar(im, ax=ax, ticks=np.arange(1, kmax + 1))
     cb.set_label("minimal SoW found by the planner [-]")
     ax.plot([0.0], [0.0], "w*", ms=10, mec="k")
+    ax.set_xlim(hm.xs[0] - dx / 2, hm.xs[-1] + dx / 2)
+    ax.set_ylim(hm.ys[0] - dy / 2, hm.ys[-1] + dy / 2)
     ax.set_aspect("equal")
     ax.set_xlabel("goal x of the left foot [m]")
     ax.set_ylabel("goal y of the left foot [m]")

@@ -17,12 +17,12 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import multiprocessing
 import os
 import time
-from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,18 @@ import numpy as np
 from .. import reach
 from ..energy import swing_integrals, swing_rho_prime
 from ..robot import HRP2
-from .experiment import COL_B, COL_E, COL_P, Case, CaseResult, fig11_cases, run_case, sec5_cases
+from .experiment import (
+    COL_B,
+    COL_E,
+    COL_P,
+    WEIGHTS,
+    Case,
+    CaseResult,
+    fig11_cases,
+    run_case,
+    sec5_cases,
+    weight_sweep_job,
+)
 from .fig12 import DescentTrace, agreement_stats, random_goal_job, random_goals, trace_for_plan
 from .tables import markdown_table, table_rows, write_csv
 
@@ -132,7 +143,7 @@ def _printed_vs_solved_example() -> dict[str, float]:
     """rho' of one swing at u = 2 rad, L1 = L2 = 0.12 m under both energy models (findings' example)."""
     out: dict[str, float] = {}
     for v in ("solved", "printed"):
-        it = swing_integrals(HRP2, variant=v)  # type: ignore[arg-type]
+        it = swing_integrals(HRP2, variant=v)
         rho, _, _ = swing_rho_prime(0.12, 0.12, 2.0, integrals=it)
         out[v] = float(rho)
         out["static"] = it.static
@@ -159,6 +170,8 @@ def run_demo(
         ``fig12`` (the random-goal statistics), ``all_plans_ok`` and more.
     """
     t0 = time.perf_counter()
+    cpu0 = _cpu_s()
+    load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cfg = demo_config(quick)
@@ -173,13 +186,14 @@ def run_demo(
     results: dict[str, CaseResult] = {}
     files: list[str] = []
     traces: list[DescentTrace] = []
+    sweep: list[dict[str, Any]] = []
     failures: list[str] = []
     heat_res: list[Any] = [None] * len(grid)
     regions: list[reach.Region] = []
     with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool, _Bar(progress) as bar:
         # start the workers before the progress bar's refresh thread exists
         list(pool.map(_noop, range(nw)))
-        bar.add("plans", "Fig. 11 and Sec. V plans", len(cases))
+        bar.add("plans", "Fig. 11 and Sec. V plans", len(cases) + len(WEIGHTS))
         bar.add("random", f"Fig. 12 check, {len(goals)} random goals", len(goals))
         bar.add("heat", f"SoW heat map, {len(grid)} goals", len(grid))
         bar.add("reach", "reachable regions k = 1..4", len(ks))
@@ -193,6 +207,8 @@ def run_demo(
             futs.append(("random", g, pool.submit(random_goal_job, g, cfg["descent_iterations"])))
         for i, g in enumerate(grid):
             futs.append(("heat", i, pool.submit(reach.plan_sow_job, g)))
+        for w in WEIGHTS:
+            futs.append(("plans", ("weight", w), pool.submit(weight_sweep_job, w)))
         pending = {f[2]: f for f in futs}
 
         reg_by_k: dict[int, reach.Region] = {}
@@ -201,7 +217,9 @@ def run_demo(
             for fut in done:
                 kind, key, _f = pending.pop(fut)
                 res = fut.result()
-                if kind == "plans":
+                if kind == "plans" and isinstance(key, tuple):
+                    sweep.append(res)
+                elif kind == "plans":
                     results[key.key] = res
                 elif kind == "random":
                     if "trace" in res:
@@ -214,7 +232,7 @@ def run_demo(
                     reg_by_k[key] = res
                 bar.advance(kind)
         regions = [reg_by_k[k] for k in ks]
-        for prev_r, reg in zip(regions[:-1], regions[1:], strict=True):
+        for prev_r, reg in itertools.pairwise(regions):
             reg.mask |= prev_r.mask  # a plan of k-1 SoW plus one in place is a plan of k SoW
         t_plan = time.perf_counter() - t0
 
@@ -291,16 +309,30 @@ def run_demo(
             **consistency,
         },
         "energy_example": _printed_vs_solved_example(),
+        "weight_sweep": sorted(sweep, key=lambda d: d["w_energy"]),
         "timings_s": timings,
+        "cpu_s": _cpu_s() - cpu0,
+        "load_average_start": load0,
+        "cpus": os.cpu_count(),
     }
     from .report import write_report
 
     write_report(out / "report.md", summary, ordered, trace_a)
     files.append("report.md")
     summary["wall_s"] = time.perf_counter() - t0
+    summary["cpu_s"] = _cpu_s() - cpu0
     (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=1), encoding="utf-8")
     files.append("summary.json")
     return summary
+
+
+def _cpu_s() -> float:
+    """CPU time of this process and its finished children [s] (user + system)."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _noop(i: int) -> int:
@@ -329,7 +361,11 @@ def _heat_consistency(hm: reach.HeatMap, regions: list[reach.Region]) -> dict[st
             checked += 1
             equal += int(kr == kp)
             below += int(kp < kr)
-    return {"cells_compared": checked, "cells_region_k_equals_planner_k": equal, "cells_planner_below_region": below}
+    return {
+        "cells_compared": checked,
+        "cells_region_k_equals_planner_k": equal,
+        "cells_planner_below_region": below,
+    }
 
 
 def _write_random_csv(path: Path, traces: list[DescentTrace]) -> None:
@@ -368,10 +404,3 @@ def _jsonable(x: Any) -> Any:
     if isinstance(x, np.bool_):
         return bool(x)
     return x
-
-
-def main_for_cli(out_dir: str | Path = DEFAULT_OUT, quick: bool = False, print_fn: Callable[[str], None] = print) -> int:
-    """Run the demo and print where the report is (a helper for the CLI); returns an exit code."""
-    s = run_demo(out_dir, quick=quick)
-    print_fn(f"wrote {len(s['files'])} files to {out_dir} in {s['wall_s']:.1f} s; see {Path(out_dir) / 'report.md'}")
-    return 0 if s["all_plans_ok"] else 1

@@ -29,12 +29,13 @@ from ..robot import HRP2, Robot
 
 __all__ = [
     "COLUMNS",
-    "printed_weight",
     "Case",
     "CaseResult",
     "fig11_cases",
+    "printed_weight",
     "run_case",
     "sec5_cases",
+    "weight_sweep_job",
 ]
 
 COL_B = "f_B"
@@ -135,7 +136,7 @@ def printed_weight(robot: Robot = HRP2, *, L_m: float = 0.115, u_rad: float = ma
     """
     dyn = []
     for v in ("solved", "printed"):
-        it = swing_integrals(robot, variant=v)  # type: ignore[arg-type]
+        it = swing_integrals(robot, variant=v)
         rho, _, _ = swing_rho_prime(L_m, L_m, u_rad, integrals=it)
         dyn.append(float(rho) - it.static)
     return Objective().w_energy * dyn[0] / dyn[1]
@@ -168,6 +169,37 @@ def run_case(case: Case) -> CaseResult:
     res.static_A_prime = swings * (r.mass_kg * r.gravity_mps2) ** 2 * r.t_single_s
     res.violations = [str(v) for v in p.check()]
     return res
+
+
+WEIGHTS: tuple[float, ...] = (0.0, 100.0, 1e3, 3e3, 1e4)
+"""Energy weights of the sweep on target A [1/s] (100 is the planner's default)."""
+
+
+def weight_sweep_job(w_energy: float) -> dict[str, Any]:
+    """Plan target A (1, 1, 0) with energy weight ``w_energy`` [1/s] (0 = f_B only), in a worker.
+
+    Returns:
+        ``w_energy``, ``sow``, ``A_prime`` [N^2 s], ``static`` [N^2 s], ``ok`` (limit check
+        passed), ``feet`` (footstep positions [m]) or ``error``.
+    """
+    import pivotgait
+
+    try:
+        p = pivotgait.plan(
+            (1.0, 1.0, 0.0), energy=w_energy > 0,
+            objective=Objective(w_energy=w_energy) if w_energy > 0 else None,
+        )
+    except Exception as exc:
+        return {"w_energy": w_energy, "error": f"{type(exc).__name__}: {exc}"}
+    r = p.robot
+    return {
+        "w_energy": w_energy,
+        "sow": p.sow,
+        "A_prime": p.energy_A_prime,
+        "static": 2 * p.sow * (r.mass_kg * r.gravity_mps2) ** 2 * r.t_single_s,
+        "ok": not p.check(),
+        "feet": [(f.x, f.y) for f in p.footsteps],
+    }
 
 
 def result_summary(res: CaseResult) -> dict[str, Any]:

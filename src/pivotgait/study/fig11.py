@@ -20,7 +20,9 @@ def _goal_label(goal: tuple[float, float, float]) -> str:
     return f"({goal[0]:g} m, {goal[1]:g} m, {th} rad)"
 
 
-def shared_limits(plans: list[Plan], *, margin_m: float = 0.2) -> tuple[tuple[float, float], tuple[float, float]]:
+def shared_limits(
+    plans: list[Plan], *, margin_m: float = 0.2
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """Common x and y limits [m] that hold every sole of ``plans`` plus a margin."""
     pts = np.array([(f.x, f.y) for p in plans for f in p.footsteps])
     lo = pts.min(axis=0) - margin_m
@@ -55,7 +57,7 @@ def plot_fig11(results: dict[tuple[str, str], CaseResult]) -> Any:
     targets = sorted({t for t, _ in results})
     fig = new_figure(width_in=10.5, height_in=5.0 * len(targets))
     fig.set_layout_engine(None)  # fixed margins: constrained layout costs seconds on this figure
-    fig.subplots_adjust(left=0.07, right=0.98, top=0.95, bottom=0.05, hspace=0.28, wspace=0.18)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.93, bottom=0.05, hspace=0.32, wspace=0.18)
     axes = np.atleast_2d(fig.subplots(len(targets), 2))
     for i, t in enumerate(targets):
         pair = [results.get((t, COL_B)), results.get((t, COL_E))]

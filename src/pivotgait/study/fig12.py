@@ -246,7 +246,9 @@ def nullspace_descent(
         _, J = prob.goal_residual(z)
         gap, Jg = prob.clearance(z)
         A = np.vstack((J, prob.A_lin, Jg))
-        bu = np.concatenate((prob.ub - z, np.zeros(3), prob.b_lin - prob.A_lin @ z, np.full(2 * prob.k, 1e30)))
+        bu = np.concatenate(
+            (prob.ub - z, np.zeros(3), prob.b_lin - prob.A_lin @ z, np.full(2 * prob.k, 1e30))
+        )
         bl = np.concatenate((prob.lb - z, np.zeros(3), np.full(n_lin, -1e30), clr - gap))
         d, _, flag, _ = daqp.solve(Hq, g, A, bu, bl, sense)
         if flag < 0 or not np.all(np.isfinite(d)) or float(np.abs(d).max()) < 1e-12:
@@ -306,7 +308,8 @@ def random_goals(n: int, *, seed: int = 12, radius_m: float = 1.5) -> list[tuple
         x, y = rng.uniform(-radius_m, radius_m, 2)
         if not 0.3 <= math.hypot(x, y) <= radius_m:
             continue
-        out.append((round(float(x), 3), round(float(y), 3), round(float(rng.uniform(-math.pi / 2, math.pi / 2)), 3)))
+        th = float(rng.uniform(-math.pi / 2, math.pi / 2))
+        out.append((round(float(x), 3), round(float(y), 3), round(th, 3)))
     return out
 
 

@@ -30,8 +30,9 @@ def _find(results: list[CaseResult], group: str, target: str, col: str) -> CaseR
 def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float]]:
     lines = [
         "| target | SoW f_B / f_A'+f_B | ΔA' of total [%] | ΔA' above static [%] | ΔA of total [%] | "
-        "ΔA above static [%] | printed Eq. 24: SoW, ΔA'_printed of total / above static [%] |",
-        "|---|---|---|---|---|---|---|",
+        "ΔA above static [%] | largest footstep shift [mm] | printed Eq. 24: SoW, ΔA'_printed of "
+        "total / above static [%] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     same_k_total: list[float] = []
     same_k_dyn: list[float] = []
@@ -39,7 +40,7 @@ def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float
     for t in ("A", "B", "C"):
         b, e, p = (_find(results, "fig11", t, c) for c in (COL_B, COL_E, COL_P))
         if b is None or e is None or b.plan is None or e.plan is None:
-            lines.append(f"| {t} | no plan | | | | | |")
+            lines.append(f"| {t} | no plan | | | | | | |")
             continue
         dt = _pct(e.A_prime, b.A_prime)
         dd = _pct(e.A_prime - e.static_A_prime, b.A_prime - b.static_A_prime)
@@ -55,8 +56,10 @@ def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float
             ptxt = f"{p.plan.sow}, {pt:+.3f} / {pdn:+.2f}"
             if p.plan.sow == b.plan.sow:
                 printed_total.append(pt)
+        shift = _max_shift_mm(b, e)
         lines.append(
-            f"| {t} | {b.plan.sow} / {e.plan.sow} | {dt:+.4f} | {dd:+.2f} | {at:+.5f} | {ad:+.2f} | {ptxt} |"
+            f"| {t} | {b.plan.sow} / {e.plan.sow} | {dt:+.4f} | {dd:+.2f} | {at:+.5f} | {ad:+.2f} | "
+            f"{shift:.1f} | {ptxt} |"
         )
     agg = {
         "max_abs_total_same_k": max((abs(v) for v in same_k_total), default=math.nan),
@@ -64,6 +67,53 @@ def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float
         "max_abs_printed_total_same_k": max((abs(v) for v in printed_total), default=math.nan),
     }
     return lines, agg
+
+
+def _max_shift_mm(a: CaseResult, b: CaseResult) -> float:
+    """Largest footstep displacement between two plans of the same k [mm] (NaN if k differs)."""
+    if a.plan is None or b.plan is None or a.plan.sow != b.plan.sow:
+        return math.nan
+    fa = np.array([(f.x, f.y) for f in a.plan.footsteps])
+    fb = np.array([(f.x, f.y) for f in b.plan.footsteps])
+    return 1000.0 * float(np.linalg.norm(fa - fb, axis=1).max())
+
+
+def _sweep_lines(sweep: list[dict[str, Any]]) -> list[str]:
+    base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
+    out = [
+        "| energy weight w_energy [1/s] | SoW | A' [N² s] | ΔA' of total [%] | ΔA' above static [%] | "
+        "largest footstep shift [mm] | limit check |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for d in sweep:
+        if "error" in d:
+            out.append(f"| {d['w_energy']:g} | no plan: {d['error']} | | | | | |")
+            continue
+        if base is None:
+            continue
+        dt = _pct(d["A_prime"], base["A_prime"])
+        dd = _pct(d["A_prime"] - d["static"], base["A_prime"] - base["static"])
+        shift = math.nan
+        if d["sow"] == base["sow"]:
+            shift = 1000 * float(np.linalg.norm(np.array(d["feet"]) - np.array(base["feet"]), axis=1).max())
+        label = f"{d['w_energy']:g}" + (" (f_B only)" if d["w_energy"] == 0 else "") + (
+            " (default)" if d["w_energy"] == 100 else ""
+        )
+        out.append(
+            f"| {label} | {d['sow']} | {d['A_prime']:,.0f} | {dt:+.4f} | {dd:+.2f} | {shift:.1f} | "
+            f"{'ok' if d['ok'] else 'FAILED'} |"
+        )
+    return out
+
+
+def _sweep_max(sweep: list[dict[str, Any]]) -> float:
+    base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
+    vals = [
+        abs(_pct(d["A_prime"], base["A_prime"]))
+        for d in sweep
+        if base is not None and "error" not in d and d["sow"] == base["sow"]
+    ]
+    return max(vals, default=math.nan)
 
 
 def write_report(
@@ -87,7 +137,11 @@ def write_report(
     add(
         f"Run: `pivotgait demo --out DIR`{' --quick' if summary['quick'] else ''}; "
         f"wall time **{summary['wall_s']:.1f} s** with {summary['workers']} worker process(es) on "
-        f"{platform.machine()} / Python {platform.python_version()}"
+        f"{summary.get('cpus', '?')} CPU(s), {platform.machine()} / Python {platform.python_version()}; "
+        f"CPU time {summary.get('cpu_s', math.nan):.0f} s in all (so about "
+        f"{summary.get('cpu_s', math.nan) / max(1, summary['workers']):.0f} s of wall time on an idle "
+        f"machine with {summary['workers']} free cores); load average at the start "
+        f"{summary.get('load_average_start', math.nan):.1f}"
         + (" (**quick mode**: reduced sizes, not the full study)" if summary["quick"] else "")
         + ".\n"
     )
@@ -137,6 +191,9 @@ def write_report(
         f"{ex['solved']:,.0f} N² s solved (static part {ex['static']:,.0f}). Optimising the printed "
         f"model changes its own A' by at most **{agg['max_abs_printed_total_same_k']:.3f} %** of the "
         "total at the same number of SoW: larger, but still not 5 % (see the last column).\n"
+        "* Heavier energy weights, target A (the default is 100):\n\n"
+        + "\n".join(_sweep_lines(summary.get("weight_sweep", [])))
+        + "\n\n"
         "* Where the two columns differ in the number of SoW (one more or one less SoW is one more "
         "or one less pair of 0.8 s single supports), the total changes by about 1/k, which is "
         "several percent; that is a difference in step count, not an effect of the energy term on "
@@ -154,7 +211,8 @@ def write_report(
         )
         add(
             f"* single support only (Eq. 25): {s0:,.0f} → {s1:,.0f} N² s "
-            f"({_pct(s1, s0):+.4f} % of total, {_pct(s1 - trace_a.static_single, s0 - trace_a.static_single):+.2f} % "
+            f"({_pct(s1, s0):+.4f} % of total, "
+            f"{_pct(s1 - trace_a.static_single, s0 - trace_a.static_single):+.2f} % "
             "above static);\n"
             f"* whole walk with the 0.1 s double supports (LIPM with the ZMP moving between the feet, "
             f"CoM continuous): {w0:,.0f} → {w1:,.0f} N² s ({_pct(w1, w0):+.4f} % of total, "
@@ -175,8 +233,10 @@ def write_report(
         f"| Spearman rank correlation of the two energy sequences: median / min | "
         f"{st['spearman_median']:.4f} / {st['spearman_min']:.4f} |\n"
         f"| goals with Spearman > 0.9 | {100 * st['spearman_above_0_9']:.1f} % |\n"
-        f"| gradient directions agreeing (cosine > 0, all iterates) | {100 * st['gradient_agreement']:.1f} % |\n"
-        f"| cosine of projected gradients: median / min | {st['cosine_median']:.4f} / {st['cosine_min']:.4f} |\n"
+        "| gradient directions agreeing (cosine > 0, all iterates) | "
+        f"{100 * st['gradient_agreement']:.1f} % |\n"
+        "| cosine of projected gradients: median / min | "
+        f"{st['cosine_median']:.4f} / {st['cosine_min']:.4f} |\n"
         f"| goals where both energies ended lower | {100 * st['both_decreased']:.1f} % |\n"
         f"| median decrease above static: single support / whole walk | "
         f"{st['single_drop_pct_dyn_median']:.2f} % / {st['walk_drop_pct_dyn_median']:.2f} % |\n"
@@ -202,7 +262,8 @@ def write_report(
     add("![regions](reach.png)\n")
     add("| k | area [m²] | heading θ^k range [deg] | sampled valid plans |\n|---|---|---|---|")
     for r in summary["regions"]:
-        add(f"| {r['k']} | {r['area_m2']:.2f} | [{r['heading_deg'][0]:.0f}, {r['heading_deg'][1]:.0f}] | {r['samples']:,} |")
+        lo, hi = r["heading_deg"]
+        add(f"| {r['k']} | {r['area_m2']:.2f} | [{lo:.0f}, {hi:.0f}] | {r['samples']:,} |")
     add("")
     add("![heat map](heatmap.png)\n")
     add(
@@ -228,9 +289,9 @@ def write_report(
         f"{agg['max_abs_dyn_same_k']:.1f} % of the part above static. Eq. 24 as printed carries an extra "
         "1/T_c in P and Q (velocity coefficients of Eq. 21-22), which inflates the dynamic term, "
         f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total.\n"
-        "* \"A few differences in foot placement\": with the default weights the energy term moves the "
-        "footsteps by millimetres to centimetres (compare the columns of Fig. 11); a much heavier weight "
-        "changes more, but the total stays within a few tenths of a percent.\n"
+        "* \"A few differences in foot placement\": that part agrees (see the largest footstep shift "
+        "above), but even the heaviest energy weight of the sweep leaves the total A' within "
+        f"{_sweep_max(summary.get('weight_sweep', [])):.2f} % of the f_B plan's.\n"
         "* Planning time: Python here, not the paper's C++; see the table.\n"
         "* The paper's desired inputs of Eq. 27 and its weights are not given; this study uses u_d = 0, "
         "l_d = 0.23 m and the planner's default weights (w_B = 1, w_energy = 100 per (M g)² s), so "

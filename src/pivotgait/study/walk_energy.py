@@ -157,7 +157,7 @@ def _model(k: int, T: float, Td: float, tc: float, M: float, g: float) -> WalkEn
     c, s = math.cosh(T / tc), math.sinh(T / tc)
     K[row, 2 * (P - 1)], K[row, 2 * (P - 1) + 1] = c, s
     R[row, 2 * k + 1], R[row, 2 * k] = 0.5, -0.5  # ends at the midpoint of the last segment
-    coef = np.linalg.solve(K, R)
+    coef = np.asarray(np.linalg.solve(K, R), dtype=float)
     W = np.stack([_phase_integrals(float(d), tc) for d in D])
     Wb = np.zeros((2 * P, 2 * P))
     for j in range(P):
@@ -178,7 +178,7 @@ def walk_energy_model(k: int, *, robot: Robot) -> WalkEnergy:
 
 
 def walk_energy(feet: ArrayLike, *, robot: Robot) -> float:
-    """``int f^2 dt`` [N^2 s] over the whole walk through ``feet`` (2k + 2, 2) [m], double supports included."""
+    """``int f^2 dt`` [N^2 s] over the whole walk through ``feet`` (2k + 2, 2) [m], double supports in."""
     F = np.asarray(feet, dtype=float)
     k = (F.shape[0] - 2) // 2
     return walk_energy_model(k, robot=robot).energy(F)
