@@ -362,3 +362,19 @@ def test_swing_clearance_flags_a_swing_over_the_stance_foot() -> None:
     ]
     chk = walking_pattern(cross, robot=HRP2).check()
     assert chk.swing_clearance_m < 0.0
+
+
+def test_swing_clearance_matches_pairwise_polygon_gap() -> None:
+    from pivotgait.footsteps import sole_corners
+
+    pat = walking_pattern(arc(4, radius_m=0.0, turn_rad=math.radians(15)), robot=HRP2)
+    air = np.flatnonzero(~(pat.contact_left & pat.contact_right))
+    L, W = HRP2.sole_length_m, HRP2.sole_width_m
+    brute = min(
+        polygon_gap(
+            sole_corners(*pat.left[k, [0, 1, 3]], length_m=L, width_m=W),
+            sole_corners(*pat.right[k, [0, 1, 3]], length_m=L, width_m=W),
+        )
+        for k in air
+    )
+    assert pat.swing_clearance() == pytest.approx(brute, abs=1e-12)

@@ -48,6 +48,7 @@ __all__ = [
     "WalkCheck",
     "WalkingPattern",
     "convex_hull",
+    "polygon_gap",
     "polygon_signed_distance",
     "walking_pattern",
 ]
@@ -86,6 +87,40 @@ def convex_hull(points: FloatArray) -> FloatArray:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1], dtype=float)
+
+
+def polygon_gap(a: FloatArray, b: FloatArray) -> float:
+    """Gap between two convex polygons (CCW) [m]; negative when they overlap.
+
+    Positive: the distance between them. Negative: minus the depth of the deepest
+    vertex of one inside the other (a lower bound of the penetration depth), or a
+    tiny negative number when they cross without a vertex inside.
+    """
+    depth = 0.0
+    for p, q in ((a, b), (b, a)):
+        for v in p:
+            depth = max(depth, polygon_signed_distance(v, q))
+    if depth > 0.0:
+        return -depth
+    gap = math.inf
+    for p, q in ((a, b), (b, a)):
+        for v in p:
+            gap = min(gap, -polygon_signed_distance(v, q))
+    # edges may cross with no vertex inside (two thin rectangles in a cross)
+    for i in range(len(a)):
+        for j in range(len(b)):
+            if _segments_cross(a[i], a[(i + 1) % len(a)], b[j], b[(j + 1) % len(b)]):
+                return -1e-12
+    return float(gap)
+
+
+def _segments_cross(p1: FloatArray, p2: FloatArray, q1: FloatArray, q2: FloatArray) -> bool:
+    def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
+        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    return d1 * d2 < 0 and d3 * d4 < 0
 
 
 def polygon_signed_distance(point: FloatArray, polygon: FloatArray) -> float:
@@ -343,6 +378,11 @@ class WalkCheck:
         landing_error_m: largest distance between a swing foot's pose at
             touch-down and its footstep (position) [m].
         landing_yaw_error_rad: largest yaw error at touch-down [rad].
+        swing_clearance_m: smallest horizontal gap between the swing sole's outline
+            and the stance sole's outline while the swing foot is in the air [m];
+            negative when the outlines overlap (the swing foot would pass over or
+            through the stance foot, whose ankle stands 0.1 m high on most robots).
+            Reported, not part of ``ok``.
         ok: every figure within the thresholds given to :meth:`WalkingPattern.check`.
     """
 
@@ -355,6 +395,7 @@ class WalkCheck:
     com_final_speed_mps: float
     landing_error_m: float
     landing_yaw_error_rad: float
+    swing_clearance_m: float
     ok: bool
 
     def to_dict(self) -> dict[str, Any]:
@@ -427,6 +468,48 @@ class WalkingPattern:
         pts = self.zmp if which == "lipm" else self.zmp_ref
         return np.array([polygon_signed_distance(pts[k], self.support_polygon(k)) for k in range(self.n)])
 
+    def swing_clearance(self) -> float:
+        """Smallest gap between the swing and stance sole outlines in the air [m].
+
+        See :attr:`WalkCheck.swing_clearance_m`; ``inf`` without swings. The same
+        rule as :func:`polygon_gap`, vectorised over the airborne samples.
+        """
+        L, W = self.robot.sole_length_m, self.robot.sole_width_m
+        air = np.flatnonzero(~(self.contact_left & self.contact_right))
+        if air.size == 0:
+            return math.inf
+        A, B = self.left[air], self.right[air]
+
+        def corners(P: FloatArray) -> FloatArray:
+            c, s_ = np.cos(P[:, 3]), np.sin(P[:, 3])
+            local = np.array([[L / 2, W / 2], [-L / 2, W / 2], [-L / 2, -W / 2], [L / 2, -W / 2]])
+            x = P[:, None, 0] + c[:, None] * local[None, :, 0] - s_[:, None] * local[None, :, 1]
+            y = P[:, None, 1] + s_[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1]
+            return np.stack([x, y], axis=-1)  # (m, 4, 2)
+
+        def to_rect(V: FloatArray, P: FloatArray) -> FloatArray:
+            # signed distance of vertices V (m, 4, 2) to rectangles P: + outside, - inside
+            c, s_ = np.cos(P[:, 3])[:, None], np.sin(P[:, 3])[:, None]
+            dx, dy = V[..., 0] - P[:, None, 0], V[..., 1] - P[:, None, 1]
+            u, v = np.abs(c * dx + s_ * dy) - L / 2, np.abs(-s_ * dx + c * dy) - W / 2
+            outside = np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0))
+            return np.where((u <= 0) & (v <= 0), np.maximum(u, v), outside)
+
+        ca, cb = corners(A), corners(B)
+        d = np.minimum(to_rect(ca, B).min(axis=1), to_rect(cb, A).min(axis=1))
+        # vertices outside each other, yet edges crossing (a cross of two soles)
+        p1, p2 = ca[:, :, None, :], np.roll(ca, -1, axis=1)[:, :, None, :]
+        q1, q2 = cb[:, None, :, :], np.roll(cb, -1, axis=1)[:, None, :, :]
+
+        def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+            return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+                c[..., 0] - a[..., 0]
+            )
+
+        cross = (orient(q1, q2, p1) * orient(q1, q2, p2) < 0) & (orient(p1, p2, q1) * orient(p1, p2, q2) < 0)
+        d = np.where(cross.any(axis=(1, 2)) & (d > 0), -1e-12, d)
+        return float(d.min())
+
     def check(
         self,
         *,
@@ -472,6 +555,7 @@ class WalkingPattern:
             pose = self.left[k] if f.side == "left" else self.right[k]
             land_err = max(land_err, math.hypot(pose[0] - f.x, pose[1] - f.y), abs(pose[2]))
             yaw_err = max(yaw_err, abs(wrap_angle(pose[3] - f.yaw)))
+        clearance = self.swing_clearance()
         ok = (
             margins[k_min] >= min_zmp_margin_m
             and offset <= max_com_final_offset_m
@@ -489,6 +573,7 @@ class WalkingPattern:
             com_final_speed_mps=speed,
             landing_error_m=float(land_err),
             landing_yaw_error_rad=float(yaw_err),
+            swing_clearance_m=clearance,
             ok=bool(ok),
         )
 
