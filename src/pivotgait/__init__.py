@@ -22,6 +22,7 @@ from .footsteps import Footstep
 from .plan import Plan
 from .planner import plan
 from .problem import Objective, Problem, Solution
+from .replan import replan  # eager: the submodule must not shadow the function
 from .robot import HRP2, Robot, get_robot, load_robot
 
 __version__ = "0.1.0"
@@ -54,8 +55,4 @@ def __getattr__(name: str) -> Any:
         from .batch import plan_many
 
         return plan_many
-    if name == "replan":
-        from .replan import replan
-
-        return replan
     raise AttributeError(f"module 'pivotgait' has no attribute {name!r}")
