@@ -348,6 +348,7 @@ def _heat_consistency(hm: reach.HeatMap, regions: list[reach.Region]) -> dict[st
     below = 0
     equal = 0
     checked = 0
+    cells: list[list[float]] = []
     for j, y in enumerate(hm.ys):
         for i, x in enumerate(hm.xs):
             kp = hm.sow[j, i]
@@ -357,14 +358,18 @@ def _heat_consistency(hm: reach.HeatMap, regions: list[reach.Region]) -> dict[st
             if kr is None:
                 if kp <= max(r.k for r in regions):
                     below += 1  # planned within the traced k but outside every region
+                    cells.append([float(x), float(y), float(kp), math.nan])
                 continue
             checked += 1
             equal += int(kr == kp)
-            below += int(kp < kr)
+            if kp < kr:
+                below += 1
+                cells.append([float(x), float(y), float(kp), float(kr)])
     return {
         "cells_compared": checked,
         "cells_region_k_equals_planner_k": equal,
         "cells_planner_below_region": below,
+        "cells_below": cells,
     }
 
 

@@ -59,7 +59,7 @@ def _energy_lines(results: list[CaseResult]) -> tuple[list[str], dict[str, float
         shift = _max_shift_mm(b, e)
         lines.append(
             f"| {t} | {b.plan.sow} / {e.plan.sow} | {dt:+.4f} | {dd:+.2f} | {at:+.5f} | {ad:+.2f} | "
-            f"{shift:.1f} | {ptxt} |"
+            f"{'n/a (k differs)' if math.isnan(shift) else f'{shift:.1f}'} | {ptxt} |"
         )
     agg = {
         "max_abs_total_same_k": max((abs(v) for v in same_k_total), default=math.nan),
@@ -100,7 +100,8 @@ def _sweep_lines(sweep: list[dict[str, Any]]) -> list[str]:
             " (default)" if d["w_energy"] == 100 else ""
         )
         out.append(
-            f"| {label} | {d['sow']} | {d['A_prime']:,.0f} | {dt:+.4f} | {dd:+.2f} | {shift:.1f} | "
+            f"| {label} | {d['sow']} | {d['A_prime']:,.0f} | {dt:+.4f} | {dd:+.2f} | "
+            f"{'n/a (k differs)' if math.isnan(shift) else f'{shift:.1f}'} | "
             f"{'ok' if d['ok'] else 'FAILED'} |"
         )
     return out
@@ -273,7 +274,21 @@ def write_report(
         f"whose region holds a goal is a lower bound of the planner's k): {hm['cells_compared']} goals "
         f"inside some region, {hm['cells_region_k_equals_planner_k']} with the same k, "
         f"{hm['cells_planner_below_region']} where the planner needed *fewer* SoW than the regions allow "
-        "(0 means the regions are not too small there).\n"
+        "(0 means the regions are not too small there)"
+        + (
+            ": " + "; ".join(
+                f"({c[0]:g}, {c[1]:g}) planned in {c[2]:.0f} SoW, "
+                + (
+                    "outside every region"
+                    if not math.isfinite(c[3])
+                    else f"first in the k = {c[3]:.0f} region"
+                )
+                for c in hm.get("cells_below", [])
+            )
+            if hm.get("cells_below")
+            else ""
+        )
+        + ".\n"
     )
     add("## Where the results agree with the paper, and where not\n")
     add(
@@ -282,17 +297,24 @@ def write_report(
         "of Sec. III-A (plus a sole-clearance limit the paper lacks), reaching the goal to ~1e-15.\n"
         "* Fig. 12: the single-support energy (Eq. 25) and the energy including double support fall "
         "together and have the same gradient direction, over target A and the random goals.\n"
-        "* The plans leave the straight start-goal line (Fig. 13).\n\n"
+        "* The plans leave the straight start-goal line (Fig. 13).\n"
+        "* \"A few differences in foot placement\" between the columns: the largest footstep shift is "
+        "millimetres to a centimetre at the default weight (table above).\n\n"
         "Does not agree:\n\n"
         f"* Energy difference between the columns of Fig. 11: measured ≤ {agg['max_abs_total_same_k']:.3f} % "
         "of the total (LIPM solved) at the same SoW, not \"5 percent or more\"; ≤ "
         f"{agg['max_abs_dyn_same_k']:.1f} % of the part above static. Eq. 24 as printed carries an extra "
         "1/T_c in P and Q (velocity coefficients of Eq. 21-22), which inflates the dynamic term, "
         f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total.\n"
-        "* \"A few differences in foot placement\": that part agrees (see the largest footstep shift "
-        "above), but even the heaviest energy weight of the sweep leaves the total A' within "
-        f"{_sweep_max(summary.get('weight_sweep', [])):.2f} % of the f_B plan's.\n"
-        "* Planning time: Python here, not the paper's C++; see the table.\n"
+        "* Even the heaviest energy weight of the sweep, which moves footsteps by about 5 cm, leaves "
+        f"the total A' within {_sweep_max(summary.get('weight_sweep', [])):.2f} % of the f_B plan's "
+        "at the same SoW.\n"
+        "* Energy differences of several percent do appear, but only where the two plans have a "
+        "different number of SoW (C: 7 vs 6; the sweep at w_energy = 1000: 6 instead of 4). These "
+        "come from the planner's step-count search (a solve that fails at the smaller k), not from "
+        "energy-optimal foot placement.\n"
+        f"* Planning time: median {np.median(times):.0f} ms, up to {np.max(times):.0f} ms for the "
+        "turning targets (Python, shared machine), against the paper's < 100 ms (C++).\n"
         "* The paper's desired inputs of Eq. 27 and its weights are not given; this study uses u_d = 0, "
         "l_d = 0.23 m and the planner's default weights (w_B = 1, w_energy = 100 per (M g)² s), so "
         "footstep shapes can differ from the paper's Fig. 11.\n"
