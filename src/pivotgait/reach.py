@@ -450,12 +450,14 @@ def trace_far_boundary(
         ez = extra[i] if extra is not None else None
         if ez is not None:
             attempt(i, ez)
-    # a ray that ends well short of a neighbour (a local optimum) restarts from the neighbour
-    for i in range(rays):
-        for jn in ((i - 1) % rays, (i + 1) % rays):
-            zn = zs[jn]
-            if zn is not None and not (score[i] >= 0.97 * score[jn]):
-                attempt(i, zn, iters=80)
+    # a ray that ends well short of a neighbour (a local optimum) restarts from the neighbour;
+    # two passes, so that a good solution can travel along several short rays
+    for _pass in range(2):
+        for i in list(range(rays)) + list(range(rays - 1, -1, -1)):
+            for jn in ((i - 1) % rays, (i + 1) % rays):
+                zn = zs[jn]
+                if zn is not None and not (score[i] >= 0.97 * score[jn]):
+                    attempt(i, zn, iters=80)
     return phi, pts, zs
 
 
