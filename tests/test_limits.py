@@ -64,3 +64,13 @@ def test_check_footsteps_flags_overlap_and_sector():
     d = Footstep("right", 0.05, 0.0, math.pi / 2)  # on top of a
     kinds = {v.limit for v in check_footsteps([a, d], robot=HRP2)}
     assert {"distance", "clearance"} <= kinds
+
+
+def test_sat_gap_value_equals_sat_gap():
+    from pivotgait.limits import sat_gap_value
+
+    rng = np.random.default_rng(7)
+    c1, c2 = rng.uniform(-0.3, 0.3, (50, 2)), rng.uniform(-0.3, 0.3, (50, 2))
+    y1, y2 = rng.uniform(-3, 3, 50), rng.uniform(-3, 3, 50)
+    kw = {"half_length_m": L / 2, "half_width_m": W / 2}
+    assert np.allclose(sat_gap(c1, y1, c2, y2, **kw)[0], sat_gap_value(c1, y1, c2, y2, **kw), atol=1e-15)

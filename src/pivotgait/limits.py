@@ -108,6 +108,35 @@ def sat_gap(
     return gaps[best, cols], grads[best, cols]
 
 
+def sat_gap_value(
+    c_sup: FloatArray,
+    yaw_sup: FloatArray,
+    c_sw: FloatArray,
+    yaw_sw: FloatArray,
+    *,
+    half_length_m: float,
+    half_width_m: float,
+) -> FloatArray:
+    """The gap of :func:`sat_gap` alone (no gradient), for line searches [m]."""
+    a, b = half_length_m, half_width_m
+    dx = c_sw[:, 0] - c_sup[:, 0]
+    dy = c_sw[:, 1] - c_sup[:, 1]
+    delta = yaw_sw - yaw_sup
+    e2 = _EPS_ABS * _EPS_ABS
+    cd, sd = np.cos(delta), np.sin(delta)
+    ac = np.sqrt(cd * cd + e2)
+    as_ = np.sqrt(sd * sd + e2)
+    ext_t = a * ac + b * as_
+    ext_n = a * as_ + b * ac
+    cP, sP = np.cos(yaw_sup), np.sin(yaw_sup)
+    cQ, sQ = np.cos(yaw_sw), np.sin(yaw_sw)
+    g1 = np.abs(cP * dx + sP * dy) - a - ext_t
+    g2 = np.abs(-sP * dx + cP * dy) - b - ext_n
+    g3 = np.abs(cQ * dx + sQ * dy) - a - ext_t
+    g4 = np.abs(-sQ * dx + cQ * dy) - b - ext_n
+    return np.maximum(np.maximum(g1, g2), np.maximum(g3, g4))
+
+
 def _seg_point_dist(p: FloatArray, a: FloatArray, b: FloatArray) -> float:
     ab = b - a
     t = float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))

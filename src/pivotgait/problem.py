@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from .energy import SwingIntegrals, Variant, chain_energy, chain_energy_value, swing_integrals
 from .footsteps import Footstep
-from .limits import sat_gap
+from .limits import sat_gap, sat_gap_value
 from .model import Chain
 from .robot import Robot
 
@@ -324,14 +324,14 @@ class Problem:
         yaw = self.yaws(z)
         F = ch.feet
         r = self.robot
-        return sat_gap(
+        return sat_gap_value(
             F[1:-1],
             yaw[1:-1],
             F[2:],
             yaw[2:],
             half_length_m=r.sole_length_m / 2,
             half_width_m=r.sole_width_m / 2,
-        )[0]
+        )
 
     # -- helpers --------------------------------------------------------------------
     def footsteps(self, z: FloatArray) -> list[Footstep]:

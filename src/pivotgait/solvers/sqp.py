@@ -110,6 +110,8 @@ def solve(
     sense_soft = sense.copy()
     sense_soft[n : n + 3] = _SENSE_EQ_SOFT
     sense_soft[n + 3 + n_lin :] = 8  # clearance rows elastic too
+    cached: tuple[FloatArray, float, float] | None = None
+    last: tuple[FloatArray, float, float] | None = None
     for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
         ch = prob.chain(z)
         r, Jr = prob.goal_residual(z, ch)
@@ -143,26 +145,41 @@ def solve(
         res = float(np.linalg.norm(r))
         # line search on the l1 merit, with a second-order correction of the goal rows
         # against the Maratos effect (a full step that the goal's curvature would reject)
-        phi0, infeas0, _ = _merit(prob, z, nu)
+        if cached is not None and cached[0] is z:
+            infeas0 = cached[2]
+            phi0 = cached[1] + nu * infeas0
+        else:
+            phi0, infeas0, _ = _merit(prob, z, nu)
         pred = float(g @ d) - nu * infeas0
         zt = z + d
-        phi, _, _ = _merit(prob, zt, nu)
+        phi, inf_t, _ = _merit(prob, zt, nu)
+        last = (zt, phi, inf_t)
         accepted = phi <= phi0 + 1e-4 * min(pred, 0.0)
+        if soft_violated and not accepted:
+            # elastic step (goal unreachable in one step): accept it when it lowers the
+            # infeasibility; the merit's objective part is secondary there
+            accepted = inf_t < infeas0
         if not accepted and not soft_violated:
             r_t = prob.chain(zt).goal() - prob.goal
             soc = -Jr.T @ np.linalg.solve(Jr @ Jr.T, r_t)
             zs = np.clip(zt + soc, prob.lb, prob.ub)
-            phis, _, _ = _merit(prob, zs, nu)
+            phis, inf_s, _ = _merit(prob, zs, nu)
             if phis <= phi0 + 1e-4 * min(pred, 0.0):
                 zt, accepted = zs, True
+                last = (zs, phis, inf_s)
         alpha = 1.0
-        while not accepted and alpha > 1e-3:
+        while not accepted and alpha > (0.1 if soft_violated else 1e-3):
             alpha *= 0.5
             zt = z + alpha * d
-            phi, _, _ = _merit(prob, zt, nu)
+            phi, inf_t, _ = _merit(prob, zt, nu)
+            last = (zt, phi, inf_t)
             accepted = phi <= phi0 + 1e-4 * alpha * min(pred, 0.0)
         step = float(np.abs(zt - z).max())
         z = np.clip(zt, prob.lb, prob.ub)
+        cached = None
+        if accepted and last is not None and last[0] is zt and np.array_equal(z, zt):
+            # (V, infeasibility) at the new point, reused as phi0 next iteration
+            cached = (z, last[1] - nu * last[2], last[2])
         # stall detection for an unreachable goal at this k
         if soft_violated:
             if res < 0.98 * best_res:
@@ -173,7 +190,7 @@ def solve(
                 status = "infeasible"
                 break
         best_res = min(best_res, res)
-        if step < 1e-9 or (step < 1e-6 and res < goal_tol and abs(float(g @ d)) < 1e-9 * (1 + abs(V))):
+        if step < 1e-9 or (step < 1e-6 and res < goal_tol and abs(float(g @ d)) < 1e-7 * (1 + abs(V))):
             viol = prob.violations(z)
             if viol["goal"] < goal_tol and max(viol["clearance"], viol["linear"]) < 1e-9:
                 status = "solved"
