@@ -107,6 +107,30 @@ def _sweep_lines(sweep: list[dict[str, Any]]) -> list[str]:
     return out
 
 
+def _sweep_shift_mm(sweep: list[dict[str, Any]]) -> float:
+    base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
+    vals = [
+        1000 * float(np.linalg.norm(np.array(d["feet"]) - np.array(base["feet"]), axis=1).max())
+        for d in sweep
+        if base is not None and "error" not in d and d["sow"] == base["sow"]
+    ]
+    return max(vals, default=math.nan)
+
+
+def _k_differences(results: list[CaseResult], sweep: list[dict[str, Any]]) -> str:
+    """Where an energy plan has another SoW than its f_B plan, as text."""
+    out = []
+    for t in ("A", "B", "C"):
+        b, e = _find(results, "fig11", t, COL_B), _find(results, "fig11", t, COL_E)
+        if b and e and b.plan and e.plan and b.plan.sow != e.plan.sow:
+            out.append(f"target {t}: {b.plan.sow} SoW with f_B, {e.plan.sow} with f_A' + f_B")
+    base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
+    for d in sweep:
+        if base is not None and "error" not in d and d["sow"] != base["sow"]:
+            out.append(f"target A at w_energy = {d['w_energy']:g}: {d['sow']} SoW instead of {base['sow']}")
+    return "; ".join(out)
+
+
 def _sweep_max(sweep: list[dict[str, Any]]) -> float:
     base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
     vals = [
@@ -306,14 +330,19 @@ def write_report(
         f"{agg['max_abs_dyn_same_k']:.1f} % of the part above static. Eq. 24 as printed carries an extra "
         "1/T_c in P and Q (velocity coefficients of Eq. 21-22), which inflates the dynamic term, "
         f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total.\n"
-        "* Even the heaviest energy weight of the sweep, which moves footsteps by about 5 cm, leaves "
+        "* Even the heaviest energy weight of the sweep, which moves footsteps by up to "
+        f"{_sweep_shift_mm(summary.get('weight_sweep', [])):.0f} mm, leaves "
         f"the total A' within {_sweep_max(summary.get('weight_sweep', [])):.2f} % of the f_B plan's "
         "at the same SoW.\n"
-        "* Energy differences of several percent do appear, but only where the two plans have a "
-        "different number of SoW (C: 7 vs 6; the sweep at w_energy = 1000: 6 instead of 4). These "
-        "come from the planner's step-count search (a solve that fails at the smaller k), not from "
-        "energy-optimal foot placement.\n"
-        f"* Planning time: median {np.median(times):.0f} ms, up to {np.max(times):.0f} ms for the "
+        + (
+            "* Energy differences of several percent do appear, but only where the two plans have a "
+            f"different number of SoW ({_k_differences(results, summary.get('weight_sweep', []))}). "
+            "These come from the planner's step-count search (a solve that fails at the smaller k), "
+            "not from energy-optimal foot placement.\n"
+            if _k_differences(results, summary.get("weight_sweep", []))
+            else ""
+        )
+        + f"* Planning time: median {np.median(times):.0f} ms, up to {np.max(times):.0f} ms for the "
         "turning targets (Python, shared machine), against the paper's < 100 ms (C++).\n"
         "* The paper's desired inputs of Eq. 27 and its weights are not given; this study uses u_d = 0, "
         "l_d = 0.23 m and the planner's default weights (w_B = 1, w_energy = 100 per (M g)² s), so "
