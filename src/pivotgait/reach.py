@@ -778,7 +778,9 @@ def plot_heatmap(hm: HeatMap, regions: list[Region] | None = None) -> Any:
             v = hm.sow[j, i]
             txt = "–" if not np.isfinite(v) else f"{int(v)}" + ("" if hm.ok[j, i] else "!")
             colr = "white" if v < 0.6 * kmax else "black"
-            ax.text(x, y, txt, ha="center", va="center", fontsize=7, color=colr)
+            # the cell under the start marker gets its number below the star
+            ty = y - 0.3 * dy if abs(x) < dx / 2 and abs(y) < dy / 2 else y
+            ax.text(x, ty, txt, ha="center", va="center", fontsize=7, color=colr)
     if regions:
         from matplotlib.lines import Line2D
 
