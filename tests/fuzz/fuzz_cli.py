@@ -161,7 +161,8 @@ def check_argv(argv: list[str]) -> None:
         FINDINGS.append({"argv": argv, "exit": code, "raised": exc_text, "stderr": stderr[-600:]})
         COUNTS["findings"] += 1
         return
-    if code != 0 and len([ln for ln in stderr.splitlines() if ln.strip()]) != 1:
+    # count "\n" lines: str.splitlines() would also split at \v, \f, \x1c.. echoed from argv
+    if code != 0 and len([ln for ln in stderr.split("\n") if ln.strip()]) != 1:
         FINDINGS.append({"argv": argv, "exit": code, "stderr": stderr[-600:], "why": "not one stderr line"})
         COUNTS["findings"] += 1
 
