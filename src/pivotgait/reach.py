@@ -789,7 +789,10 @@ def plot_heatmap(hm: HeatMap, regions: list[Region] | None = None) -> Any:
             col = _K_COLORS[(reg.k - 1) % len(_K_COLORS)]
             ax.contour(reg.xs, reg.ys, reg.mask.astype(float), levels=[0.5], colors=[col], linewidths=1.3)
             hs.append(Line2D([], [], color=col, lw=1.3, label=f"k = {reg.k} region (θ free)"))
-        ax.legend(handles=hs, loc="upper left", fontsize=7, framealpha=0.85)
+        ax.legend(
+            handles=hs, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncols=len(hs), fontsize=7,
+            frameon=False,
+        )
     cb = fig.colorbar(im, ax=ax, ticks=np.arange(1, kmax + 1))
     cb.set_label("minimal SoW found by the planner [-]")
     ax.plot([0.0], [0.0], "w*", ms=10, mec="k")
