@@ -378,3 +378,32 @@ def test_swing_clearance_matches_pairwise_polygon_gap() -> None:
         for k in air
     )
     assert pat.swing_clearance() == pytest.approx(brute, abs=1e-12)
+
+
+def test_pivot_swing_goes_around_the_support_foot() -> None:
+    # The last swing of the TALOS plan for target A (pivot about the right foot, the
+    # left foot turning by 52 deg): the straight swing cuts across the support
+    # sole's outline, the default pivot swing goes around it.
+    from importlib import resources
+
+    from pivotgait.robot import load_robot
+
+    with resources.as_file(resources.files("pivotgait") / "data" / "talos.toml") as path:
+        talos = load_robot(path)
+    steps = [
+        Footstep("left", 0.6842, 0.7501, 0.6575),
+        Footstep("right", 0.9557, 0.7324, 0.7854),
+        Footstep("left", 1.0, 1.0, math.pi / 2),
+    ]
+    pivot = walking_pattern(steps, robot=talos)
+    line = walking_pattern(steps, robot=talos, swing_path="straight")
+    assert line.check().swing_clearance_m < 0.0 < pivot.check().swing_clearance_m
+    # the distance to the support sole's centre moves monotonically from start to end
+    ph = next(p for p in pivot.phases if p.kind == "single")
+    k0, k1 = round(ph.t0_s / pivot.dt_s), round(ph.t1_s / pivot.dt_s)
+    d = np.hypot(pivot.left[k0 : k1 + 1, 0] - 0.9557, pivot.left[k0 : k1 + 1, 1] - 0.7324)
+    assert np.all(np.diff(d) * np.sign(d[-1] - d[0]) >= -1e-12)
+    assert pivot.left[k1, 0] == pytest.approx(1.0, abs=1e-12)
+    assert pivot.left[k1, 1] == pytest.approx(1.0, abs=1e-12)
+    with pytest.raises(InputError, match="swing_path"):
+        walking_pattern(steps, robot=talos, swing_path="arc")  # type: ignore[arg-type]

@@ -612,6 +612,7 @@ def walking_pattern(
     t_shift_s: float = 0.6,
     q_e: float = 1.0,
     r: float = 1e-6,
+    swing_path: Literal["pivot", "straight"] = "pivot",
 ) -> WalkingPattern:
     """Build the walking pattern of a footstep list.
 
@@ -632,6 +633,12 @@ def walking_pattern(
         t_shift_s: duration of the initial and final ZMP shifts [s].
         q_e: preview-control weight on the ZMP error.
         r: preview-control weight on the jerk increment.
+        swing_path: ``"pivot"`` (default) moves the swing foot around the support
+            foot, interpolating its distance and bearing from the support sole's
+            centre (the segment of the paper pivoting and stretching), so it passes
+            beside the support foot; ``"straight"`` interpolates x and y directly,
+            which in pivoting steps cuts across the support sole's outline (see
+            :attr:`WalkCheck.swing_clearance_m`).
 
     Returns:
         The sampled pattern; call :meth:`WalkingPattern.check` to measure it.
@@ -658,6 +665,8 @@ def walking_pattern(
         raise InputError(
             f"t_shift_s = {t_shift_s} must not exceed t_start_s = {t_start_s} or t_end_s = {t_end_s}"
         )
+    if swing_path not in ("pivot", "straight"):
+        raise InputError(f"swing_path must be 'pivot' or 'straight', got {swing_path!r}")
     if dt_s > min(robot.t_single_s, robot.t_double_s, t_shift_s):
         raise InputError(f"dt_s = {dt_s} is longer than a phase of the schedule")
 
@@ -688,6 +697,17 @@ def walking_pattern(
         a = np.array([xy[i - 2, 0], xy[i - 2, 1], yaws[i - 2]])
         b = np.array([xy[i, 0], xy[i, 1], yaws[i]])
         pose = a[None, :] + q[:, None] * (b - a)[None, :]
+        if swing_path == "pivot":
+            centre = xy[i - 1]  # the support sole during this swing
+            ra, rb = float(np.hypot(*(a[:2] - centre))), float(np.hypot(*(b[:2] - centre)))
+            if min(ra, rb) > 1e-9:
+                pa = math.atan2(a[1] - centre[1], a[0] - centre[0])
+                pb = pa + wrap_angle(math.atan2(b[1] - centre[1], b[0] - centre[0]) - pa)
+                rad = ra + q * (rb - ra)
+                ang = pa + q * (pb - pa)
+                pose[:, 0] = centre[0] + rad * np.cos(ang)
+                pose[:, 1] = centre[1] + rad * np.sin(ang)
+                pose[s >= 1.0, :2] = b[:2]  # exact landing
         z = 64.0 * robot.swing_height_m * s**3 * (1.0 - s) ** 3
         feet[side][mask, 0] = pose[mask, 0]
         feet[side][mask, 1] = pose[mask, 1]
