@@ -25,30 +25,15 @@ def test_targets_default_method(name, energy):
         assert p.states[1, 2] - p.states[0, 2] < 0  # first stage turns clockwise
 
 
-@pytest.mark.parametrize("name", ["A", "C"])
+@pytest.mark.parametrize("name", ["A", "B", "C"])
 @pytest.mark.slow
 def test_targets_paper_method(name):
+    """Fig. 4 literally (limits as penalties) also reaches every target within the limits."""
     goal, turn = TARGETS[name]
     p = pivotgait.plan(goal, method="paper", energy=True, turn=turn)
-    assert independent_check(p.to_dict(), HRP2) == []
     assert p.method == "paper"
-
-
-def test_paper_method_target_a():
-    goal, turn = TARGETS["A"]
-    p = pivotgait.plan(goal, method="paper", energy=True, turn=turn)
     assert independent_check(p.to_dict(), HRP2) == []
-    assert p.method == "paper"
-
-
-def test_target_b_paper_method_plans_or_says_why():
-    goal, turn = TARGETS["B"]
-    try:
-        p = pivotgait.plan(goal, method="paper", turn=turn, k_max=6)
-    except pivotgait.InfeasibleError as exc:
-        assert exc.attempts and "k_max" in str(exc)
-    else:
-        assert independent_check(p.to_dict(), HRP2) == []
+    assert p.goal_error <= 5e-4
 
 
 def test_energy_optimisation_does_not_raise_energy():

@@ -128,8 +128,8 @@ def _solve_k(prob: Problem, method: str, *, record: bool) -> tuple[Solution | No
         tried.append(sol)
         if sol.success:
             return sol, tried
-        if method == "paper":
-            break  # Fig. 4 adds a step instead of restarting
+        if method == "paper" and shape == "turn":
+            break  # two rough trajectories, then Fig. 4 adds a step
     return None, tried
 
 

@@ -12,9 +12,10 @@ Two implementation choices the paper leaves open, written down here:
 * the penalties act on limits tightened by ``margin`` (1e-4 m or rad), so that a
   converged plan lies strictly inside the real limits (a penalty method
   otherwise stops just outside them);
-* ``K_v`` is a scalar, reduced when a step would move any input by more than
-  ``max_step`` (0.05 rad or m): without that cap the literal update diverges on
-  the paper's own targets.
+* ``K_v`` is a scalar, reduced when a step would move any input by more than a
+  cap (at most ``max_step``, 0.05 rad or m), and the cap shrinks by 0.7 whenever
+  ``V`` plus penalties went up (grows back by 5 % otherwise): without it the
+  literal update diverges or chatters around the limits on the paper's targets.
 """
 
 from __future__ import annotations
@@ -124,6 +125,8 @@ def solve(
     z = np.zeros(prob.n)
     worst = math.inf
     err = math.inf
+    cap = max_step
+    prev_total = math.inf
     for it in range(1, max_iter + 1):
         p, lam = chain_from_inputs(start, U.reshape(k, 4))
         delta = adjust_yaws(prob, p, lam)
@@ -131,8 +134,8 @@ def solve(
         ch = prob.chain(z)
         e = prob.goal - ch.goal()
         err = float(np.linalg.norm(e))
-        _, gV, _ = prob.objective_value(z)
-        _, gP, worst = _penalty(prob, z, margin)
+        Vz, gV, _ = prob.objective_value(z)
+        Pz, gP, worst = _penalty(prob, z, margin)
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
@@ -141,8 +144,10 @@ def solve(
             break
         if err <= goal_tol and worst > 0.0 and it % 50 == 0:
             w_penalty = min(w_penalty * 4.0, 1e9)  # goal held, limits still broken: stiffen
-        if err <= goal_tol and worst > 0.0 and it % 50 == 0:
-            w_penalty = min(w_penalty * 4.0, 1e9)  # goal held, limits still broken: stiffen
+        total = Vz + w_penalty * Pz
+        # a scalar gain that shrinks when V + penalties went up (the step overshot)
+        cap = max(cap * 0.7, 1e-5) if total > prev_total else min(cap * 1.05, max_step)
+        prev_total = total
         m = prob.n_p + prob.n_lam
         grad_U = M.T @ (gV[:m] + w_penalty * gP[:m])
         J = ch.goal_jacobian() @ M
@@ -150,8 +155,8 @@ def solve(
         f = -Kv * grad_U
         null = f - Jp @ (J @ f)
         nmax = float(np.abs(null).max())
-        if nmax > max_step:
-            null *= max_step / nmax
+        if nmax > cap:
+            null *= cap / nmax
         newton = Jp @ (Kp * e)
         tmax = float(np.abs(newton).max())
         if tmax > 4 * max_step:
