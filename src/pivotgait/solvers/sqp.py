@@ -33,6 +33,8 @@ from ..problem import Problem, Solution
 FloatArray = NDArray[np.float64]
 
 _SENSE_EQ = 5
+CLEARANCE_MARGIN_M = 5e-6
+"""The solver keeps the soles this much farther apart than the profile's clearance [m]."""
 _SENSE_EQ_SOFT = 5 + 8
 _INF = 1e30
 
@@ -65,7 +67,7 @@ def _merit(prob: Problem, z: FloatArray, nu: float) -> tuple[float, float, float
     lin = prob.A_lin @ z - prob.b_lin
     infeas = (
         float(np.abs(r).sum())
-        + float(np.maximum(0.0, prob.robot.clearance_m - gap).sum())
+        + float(np.maximum(0.0, prob.robot.clearance_m + CLEARANCE_MARGIN_M - gap).sum())
         + float(np.maximum(0.0, lin).sum())
     )
     return V + nu * infeas, infeas, float(np.linalg.norm(r))
@@ -98,7 +100,9 @@ def solve(
     nu = 10.0
     mu = np.zeros(2)
     history: list[tuple[float, float]] = []
-    clr = prob.robot.clearance_m
+    # the iteration aims at the clearance plus a few micrometres, so that the slow tail
+    # of a clearance-active solve still ends inside the real limit
+    clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
     n_lin = prob.A_lin.shape[0]
     stall = 0
     best_res = math.inf
@@ -199,6 +203,11 @@ def solve(
                 status = "infeasible"
                 break
     viol = prob.violations(z)
+    if status != "solved" and max(viol.values()) < 1e-3:
+        # nearly feasible (the clearance's active axis can make the tail slow): project
+        # onto the limits by a few minimum-norm Newton steps, keeping the objective's point
+        z = _polish(prob, z)
+        viol = prob.violations(z)
     ok = viol["goal"] <= accept_tol and (max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8)
     if ok:
         status = "solved"
@@ -217,6 +226,34 @@ def solve(
         objective=prob.objective_value(z)[0],
         history=history,
     )
+
+
+def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
+    """Minimum-norm Newton projection of a nearly feasible ``z`` onto goal and limits."""
+    n = prob.n
+    n_lin = prob.A_lin.shape[0]
+    sense = np.zeros(n + 3 + n_lin + 2 * prob.k, dtype=np.int32)
+    sense[n : n + 3] = _SENSE_EQ
+    H = np.eye(n)
+    f = np.zeros(n)
+    margin = 1e-9
+    for _ in range(iters):
+        ch = prob.chain(z)
+        r, Jr = prob.goal_residual(z, ch)
+        gap, Jg = prob.clearance(z, ch)
+        A = np.vstack((Jr, prob.A_lin, Jg))
+        bu = np.concatenate(
+            (prob.ub - z, -r, prob.b_lin - prob.A_lin @ z - margin, np.full(2 * prob.k, _INF))
+        )
+        bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -_INF), prob.robot.clearance_m + CLEARANCE_MARGIN_M - gap))
+        d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        if flag < 0:
+            break
+        z = np.clip(z + d, prob.lb, prob.ub)
+        v = prob.violations(z)
+        if v["goal"] < 1e-10 and max(v["clearance"], v["linear"], v["bounds"]) <= 0.0:
+            break
+    return z
 
 
 def ch_hess(prob: Problem, ch: object, mu: FloatArray) -> FloatArray:
