@@ -245,7 +245,8 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
         bu = np.concatenate(
             (prob.ub - z, -r, prob.b_lin - prob.A_lin @ z - margin, np.full(2 * prob.k, _INF))
         )
-        bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -_INF), prob.robot.clearance_m + CLEARANCE_MARGIN_M - gap))
+        clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
+        bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -_INF), clr - gap))
         d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
         if flag < 0:
             break
