@@ -111,20 +111,22 @@ def warm_start(plan: Plan, stance_index: int, prob: Problem) -> FloatArray | Non
 
     With ``r`` SoW left: ``prob.k == r`` gives the remainder itself; ``prob.k > r``
     appends steps in place (zero pivots, the last lengths), which keep every limit;
-    a smaller ``prob.k`` (or nothing left) gives None.
+    ``prob.k < r`` keeps its first ``prob.k`` SoW (then the final stance is off the
+    goal and may break the final-stance rule: a start for :func:`goal_correction`);
+    nothing left gives None.
 
     Returns:
         ``z`` clipped into ``prob``'s bounds, or None.
     """
     t = stance_index
     rest = plan.sow - t
-    if rest < 1 or prob.k < rest:
+    if rest < 1 or prob.k < 1:
         return None
     p_all, lam_all = chain_from_inputs(plan.start, plan.inputs)
-    p = np.asarray(p_all[2 * t :], dtype=float)
-    lam = np.asarray(lam_all[2 * t :], dtype=float)
+    p = np.asarray(p_all[2 * t :], dtype=float)[: 2 * prob.k]
+    lam = np.asarray(lam_all[2 * t :], dtype=float)[: 2 * prob.k]
     extra = prob.k - rest
-    if extra:
+    if extra > 0:
         p = np.concatenate((p, np.zeros(2 * extra)))
         lam = np.concatenate((lam, np.full(2 * extra, lam[-1])))
     z = np.zeros(prob.n)
@@ -132,7 +134,7 @@ def warm_start(plan: Plan, stance_index: int, prob: Problem) -> FloatArray | Non
     z[prob.n_p : prob.n_p + prob.n_lam] = lam
     # foot-angle adjustments: the current plan's yaws minus the bisector rule
     base = prob.yaws(z)
-    yaw_plan = [f.yaw for f in plan.footsteps[2 * t :]]
+    yaw_plan = [f.yaw for f in plan.footsteps[2 * t : 2 * t + prob.n_feet]]
     yaw_plan += [yaw_plan[-1]] * (prob.n_feet - len(yaw_plan))
     off = prob.n_p + prob.n_lam
     for i, m in enumerate(prob.adjustable):
@@ -340,18 +342,26 @@ def replan(
         )
     iterations = 0
     best_err = math.inf
-    for k in range(k_first, k_hi + 1):
+    ks = list(range(k_first, k_hi + 1))
+    # the goal came closer: one SoW fewer may do; tried cheaply (goal correction only)
+    shortcut = rest - 1
+    old_d = math.hypot(plan.goal[0] - q0[0], plan.goal[1] - q0[1])
+    if not fewest and k_lb <= shortcut < k_first and dist < old_d - 0.05:
+        ks.insert(0, shortcut)
+    for k in ks:
         prob = StanceProblem(
             yaw_offsets_rad=offsets, robot=rob, start=q0, goal=g_branch, k=k, objective=obj,
             energy=bool(en), turn=turn_t, final_stance=stance, forward=fwd,
         )
         runs: list[tuple[str, FloatArray]] = []
         zw = warm_start(plan, t, prob)
-        if zw is not None:
+        if zw is not None and k < k_first:
+            runs.append(("correct", zw))
+        elif zw is not None:
             if not optimise:
                 runs.append(("correct", zw))
             runs.append((meth, zw))
-        if zw is None or k > rest + 1 or fewest:
+        if (zw is None or k > rest + 1 or k < rest or fewest) and k >= k_first:
             runs += [
                 (meth, initial_guess(prob, shape=shape, backward=bw))
                 for shape, bw in (("line", False), ("turn", False), ("turn", True))
