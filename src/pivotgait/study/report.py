@@ -78,6 +78,17 @@ def _max_shift_mm(a: CaseResult, b: CaseResult) -> float:
     return 1000.0 * float(np.linalg.norm(fa - fb, axis=1).max())
 
 
+def _shift_text(results: list[CaseResult]) -> str:
+    parts = []
+    for t in ("A", "B", "C"):
+        b, e = _find(results, "fig11", t, COL_B), _find(results, "fig11", t, COL_E)
+        if b is None or e is None:
+            continue
+        sh = _max_shift_mm(b, e)
+        parts.append(f"{t} {sh:.0f} mm" if math.isfinite(sh) else f"{t} n/a (different SoW)")
+    return ", ".join(parts)
+
+
 def _sweep_lines(sweep: list[dict[str, Any]]) -> list[str]:
     base = next((d for d in sweep if d.get("w_energy") == 0.0 and "error" not in d), None)
     out = [
@@ -322,8 +333,8 @@ def write_report(
         "* Fig. 12: the single-support energy (Eq. 25) and the energy including double support fall "
         "together and have the same gradient direction, over target A and the random goals.\n"
         "* The plans leave the straight start-goal line (Fig. 13).\n"
-        "* \"A few differences in foot placement\" between the columns: the largest footstep shift is "
-        "millimetres to a centimetre at the default weight (table above).\n\n"
+        "* \"A few differences in foot placement\" between the columns: largest footstep shift at the "
+        f"default weight {_shift_text(results)} (table above).\n\n"
         "Does not agree:\n\n"
         f"* Energy difference between the columns of Fig. 11: measured ≤ {agg['max_abs_total_same_k']:.3f} % "
         "of the total (LIPM solved) at the same SoW, not \"5 percent or more\"; ≤ "
