@@ -127,3 +127,11 @@ def test_top_level_replan_is_the_function_after_submodule_import() -> None:
     import pivotgait.replan as module
 
     assert pivotgait.replan is module.replan
+
+
+def test_replan_goal_came_closer(walk: pivotgait.Plan) -> None:
+    """A goal one stance short of the old one: never more SoW than the rest, limits kept."""
+    x, y, th = walk.states[-2][:3]
+    new = replan(walk, 1, (float(x), float(y), float(th)))
+    assert new.sow <= walk.sow - 1
+    assert check_plan(new.to_dict(), walk.robot, start_feet=_feet(walk, 1)) == []
