@@ -63,16 +63,46 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
     return centres, sig
 
 
-def initial_guess(prob: Problem, *, shape: str = "line", backward: bool = False) -> FloatArray:
+def _resample(prob: Problem, path: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """Stances of an earlier attempt resampled to ``k + 1`` stances, ending at the goal."""
+    centres_in, sig_in = path
+    k = prob.k
+    s_in = np.linspace(0.0, 1.0, centres_in.shape[0])
+    s = np.linspace(0.0, 1.0, k + 1)
+    centres = np.column_stack([np.interp(s, s_in, centres_in[:, i]) for i in range(2)])
+    sig = np.interp(s, s_in, sig_in)
+    return centres, sig
+
+
+def stance_path(prob: Problem, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Segment centres and angles of every stance of ``z`` (for warm starts at another k)."""
+    ch = prob.chain(z)
+    F = ch.feet
+    centres = 0.5 * (F[0::2] + F[1::2])
+    return centres, ch.sigma[0::2].copy()
+
+
+def initial_guess(
+    prob: Problem,
+    *,
+    shape: str = "line",
+    backward: bool = False,
+    path: tuple[FloatArray, FloatArray] | None = None,
+) -> FloatArray:
     """A rough decision vector ``z`` for ``prob`` (not necessarily feasible).
 
     Args:
         prob: the problem (its ``goal[2]`` sets the heading branch).
-        shape: ``"line"`` or ``"turn"``.
+        shape: ``"line"``, ``"turn"`` or ``"path"`` (resample ``path``).
         backward: for ``"turn"``: face away from the goal and walk backwards.
+        path: stance centres and angles of an earlier attempt (:func:`stance_path`),
+            for ``shape="path"``: the warm start of k + 1 from the closest try at k.
     """
     k = prob.k
-    centres, sig = _stances(prob, shape, backward)
+    if shape == "path" and path is not None:
+        centres, sig = _resample(prob, path)
+    else:
+        centres, sig = _stances(prob, shape, backward)
     x0, y0, th0, l10, _ = prob.start
     l_mid = prob.l_desired
     feet = np.empty((2 * k + 2, 2))

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from .errors import Attempt, InfeasibleError, InputError
 from .footsteps import wrap_angle
-from .guess import initial_guess
+from .guess import initial_guess, stance_path
 from .model import inputs_from_chain, rollout
 from .plan import GOAL_TOL, Plan, plan_energy
 from .problem import FinalStance, Objective, Problem, Solution, Turn
@@ -116,11 +116,19 @@ def k_bounds(
     return k_eq5, max(k_dist, k_yaw)
 
 
-def _solve_k(prob: Problem, method: str, *, record: bool) -> tuple[Solution | None, list[Solution]]:
+def _solve_k(
+    prob: Problem,
+    method: str,
+    *,
+    record: bool,
+    path: tuple[FloatArray, FloatArray] | None = None,
+) -> tuple[Solution | None, list[Solution]]:
     tried: list[Solution] = []
     guesses = [("line", False), ("turn", False), ("turn", True)]
+    if path is not None and method == "sqp":
+        guesses.insert(0, ("path", False))
     for shape, backward in guesses:
-        z0 = initial_guess(prob, shape=shape, backward=backward)
+        z0 = initial_guess(prob, shape=shape, backward=backward, path=path)
         if method == "paper":
             sol = paper_solver.solve(prob, z0, record=record)
         else:
@@ -229,6 +237,7 @@ def plan(
         )
     iterations = 0
     best_err = math.inf
+    path: tuple[FloatArray, FloatArray] | None = None
     for k in range(k_first, k_hi + 1):
         prob = Problem(
             robot=rob,
@@ -242,10 +251,12 @@ def plan(
             forward=fwd,
             turn_constraint=meth == "sqp",
         )
-        sol, tried = _solve_k(prob, meth, record=record)
+        sol, tried = _solve_k(prob, meth, record=record, path=path)
         iterations += sum(s.iterations for s in tried)
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
+        closest = min(tried, key=lambda s: s.goal_error)
+        path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
         if sol is None:
             worst = tried[-1]
             attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
