@@ -634,6 +634,9 @@ class BatchSummary:
             return 1
         return 0
 
+    def __str__(self) -> str:
+        return self.line()
+
     def line(self) -> str:
         """A one-line human summary."""
         return (
