@@ -183,9 +183,7 @@ def fewest_steps(prob: Problem, g: Goal, seed: int) -> dict[str, Any]:
     """Is there a valid plan at ``prob.k - 1``? IPOPT from 5 initial guesses."""
     k1 = prob.k - 1
     l_goal = prob.l_desired
-    _, k_lb = k_bounds(
-        prob.start, prob.goal, prob.robot, final_stance=prob.final_stance, l_goal_m=l_goal
-    )
+    _, k_lb = k_bounds(prob.start, prob.goal, prob.robot, final_stance=prob.final_stance, l_goal_m=l_goal)
     if k1 < max(1, k_lb):
         return {"k": k1, "found": False, "by": "lower bound", "ms": 0.0}
     p1 = _same_problem(prob, k1)
@@ -333,9 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20 random goals, paper on A only")
     ap.add_argument("--random", type=int, default=None, help="number of random goals (default 200)")
-    ap.add_argument(
-        "--slsqp-search", type=int, default=None, help="random goals for SLSQP's k search"
-    )
+    ap.add_argument("--slsqp-search", type=int, default=None, help="random goals for SLSQP's k search")
     ap.add_argument("--paper-random", type=int, default=0, help="random goals for method='paper'")
     ap.add_argument("--no-profile", action="store_true", help="skip the profile of pivotgait")
     ap.add_argument("--out", type=Path, default=HERE / "RESULTS.md")
@@ -418,6 +414,27 @@ def main(argv: list[str] | None = None) -> int:
 
 def _public(r: dict[str, Any] | None) -> dict[str, Any] | None:
     return None if r is None else {k: v for k, v in r.items() if not k.startswith("_")}
+
+
+def _profile_excerpt(text: str, rows: int = 16) -> list[str]:
+    """The head and the first ``rows`` rows of each table of a pstats dump, with short paths."""
+    out: list[str] = []
+    take = 0
+    for line in text.splitlines():
+        line = line.replace(str(HERE.parent / "src") + "/", "").rstrip()
+        if "site-packages/" in line:
+            line = line[: line.find("/")] + line[line.find("site-packages/") + 14 :]
+        if "function calls" in line and not out:
+            out.append(line.strip())
+        elif line.strip().startswith("Ordered by"):
+            out += ["", line.strip()]
+        elif line.strip().startswith("ncalls"):
+            out.append(line)
+            take = rows
+        elif take and line.strip():
+            out.append(line)
+            take -= 1
+    return out
 
 
 HEADER = """# pivotgait benchmark results
@@ -520,27 +537,16 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         ):
             r = R[key][i]
             if r is not None:
-                abc.append(
-                    f"| {gl} | {key} | {r['ok']} | {_f(r['ms'])} | {r['sow']} "
-                    f"| {_f(r['V'], '.5f')} |"
-                )
+                abc.append(f"| {gl} | {key} | {r['ok']} | {_f(r['ms'])} | {r['sow']} | {_f(r['V'], '.5f')} |")
     fw = [f for f in fewest[3:] if f is not None]
     n_none = sum(not f["found"] for f in fw)
     n_bound = sum(f["by"] == "lower bound" for f in fw)
     found = [goals[3 + i]["name"] for i, f in enumerate(fewest[3:]) if f is not None and f["found"]]
     fw_abc = [(goals[i]["name"], f) for i, f in enumerate(fewest[:3]) if f is not None]
     pg = summarise(R["pivotgait"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
-    fx = (
-        summarise(R["fixed-ipopt"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:])
-        if rand
-        else None
-    )
+    fx = summarise(R["fixed-ipopt"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:]) if rand else None
     ks = summarise(R["ipopt"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
-    fq = (
-        summarise(R["fixed-pivotgait"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:])
-        if rand
-        else None
-    )
+    fq = summarise(R["fixed-pivotgait"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:]) if rand else None
     share = [
         R["fixed-pivotgait"][i]["ms"] / R["pivotgait"][i]["ms"]
         for i in rand
@@ -568,9 +574,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         n_pa=n_pa,
         **m,
     )
-    abc_few = ", ".join(
-        f"{nm}: {'found' if f['found'] else 'none'} ({f['by']})" for nm, f in fw_abc
-    )
+    abc_few = ", ".join(f"{nm}: {'found' if f['found'] else 'none'} ({f['by']})" for nm, f in fw_abc)
     few = FEWEST.format(
         n_none=n_none,
         n_fw=len(fw),
@@ -601,8 +605,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     ]
     if pg and ks and fx and fq:
         L += [
-            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms "
-            f"| {yes(pg['median_ms'] <= 5)} |",
+            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms | {yes(pg['median_ms'] <= 5)} |",
             f"| full plan p95 <= 25 ms | {_f(pg['p95_ms'])} ms | {yes(pg['p95_ms'] <= 25)} |",
             f"| >= 3x faster than IPOPT, same k search (median t_IPOPT / t_pivotgait) "
             f"| {_f(ks['ratio_vs_pg_median'], '.2f')} | {yes(ks['ratio_vs_pg_median'] >= 3)} |",
@@ -624,14 +627,9 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     ]
     prof = HERE / "PROFILE.txt"
     if prof.exists():
-        top = prof.read_text().splitlines()[:40]
-        L += [
-            "",
-            "## Where pivotgait's time goes (cProfile, random goals, top by own time)",
-            "",
-            "```",
-        ]
-        L += [ln.rstrip() for ln in top] + ["```"]
+        L += ["", "## Where pivotgait's time goes (cProfile over the random goals)", "", "```"]
+        L += _profile_excerpt(prof.read_text())
+        L += ["```"]
     txt = "\n".join(L) + "\n"
     out.write_text(txt)
     return txt
