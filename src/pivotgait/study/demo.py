@@ -40,6 +40,7 @@ from .experiment import (
     Case,
     CaseResult,
     fig11_cases,
+    printed_unscaled_job,
     run_case,
     sec5_cases,
     weight_sweep_job,
@@ -187,13 +188,14 @@ def run_demo(
     files: list[str] = []
     traces: list[DescentTrace] = []
     sweep: list[dict[str, Any]] = []
+    unscaled: list[dict[str, Any]] = []
     failures: list[str] = []
     heat_res: list[Any] = [None] * len(grid)
     regions: list[reach.Region] = []
     with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool, _Bar(progress) as bar:
         # start the workers before the progress bar's refresh thread exists
         list(pool.map(_noop, range(nw)))
-        bar.add("plans", "Fig. 11 and Sec. V plans", len(cases) + len(WEIGHTS))
+        bar.add("plans", "Fig. 11 and Sec. V plans", len(cases) + len(WEIGHTS) + 3)
         bar.add("random", f"Fig. 12 check, {len(goals)} random goals", len(goals))
         bar.add("heat", f"SoW heat map, {len(grid)} goals", len(grid))
         bar.add("reach", "reachable regions k = 1..4", len(ks))
@@ -209,6 +211,10 @@ def run_demo(
             futs.append(("heat", i, pool.submit(reach.plan_sow_job, g)))
         for w in WEIGHTS:
             futs.append(("plans", ("weight", w), pool.submit(weight_sweep_job, w)))
+        for c in fig11_cases():
+            if c.column == COL_B:
+                fut_p = pool.submit(printed_unscaled_job, c.target, c.goal, c.turn)
+                futs.append(("plans", ("printed", c.target), fut_p))
         pending = {f[2]: f for f in futs}
 
         reg_by_k: dict[int, reach.Region] = {}
@@ -217,7 +223,9 @@ def run_demo(
             for fut in done:
                 kind, key, _f = pending.pop(fut)
                 res = fut.result()
-                if kind == "plans" and isinstance(key, tuple):
+                if kind == "plans" and isinstance(key, tuple) and key[0] == "printed":
+                    unscaled.append(res)
+                elif kind == "plans" and isinstance(key, tuple):
                     sweep.append(res)
                 elif kind == "plans":
                     results[key.key] = res
@@ -310,6 +318,7 @@ def run_demo(
         },
         "energy_example": _printed_vs_solved_example(),
         "weight_sweep": sorted(sweep, key=lambda d: d["w_energy"]),
+        "printed_unscaled": sorted(unscaled, key=lambda d: d["target"]),
         "timings_s": timings,
         "cpu_s": _cpu_s() - cpu0,
         "load_average_start": load0,

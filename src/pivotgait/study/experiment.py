@@ -32,6 +32,7 @@ __all__ = [
     "Case",
     "CaseResult",
     "fig11_cases",
+    "printed_unscaled_job",
     "printed_weight",
     "run_case",
     "sec5_cases",
@@ -199,6 +200,31 @@ def weight_sweep_job(w_energy: float) -> dict[str, Any]:
         "static": 2 * p.sow * (r.mass_kg * r.gravity_mps2) ** 2 * r.t_single_s,
         "ok": not p.check(),
         "feet": [(f.x, f.y) for f in p.footsteps],
+    }
+
+
+def printed_unscaled_job(target: str, goal: tuple[float, float, float], turn: str | None) -> dict[str, Any]:
+    """Plan with the printed Eq. 24 at the *default* energy weight (not scaled), in a worker.
+
+    Returns the plan's SoW, its Eq. 25 energy in both models [N^2 s], the static part
+    [N^2 s] and the limit check, or ``error``.
+    """
+    import pivotgait
+
+    try:
+        p = pivotgait.plan(goal, energy=True, turn=turn, objective=Objective(variant="printed"))
+    except Exception as exc:
+        return {"target": target, "error": f"{type(exc).__name__}: {exc}"}
+    r = p.robot
+    _, app, _, _ = plan_energy(p.start, p.inputs, robot=r, variant="printed")
+    return {
+        "target": target,
+        "sow": p.sow,
+        "A_prime": p.energy_A_prime,
+        "A_prime_printed": app,
+        "static": 2 * p.sow * (r.mass_kg * r.gravity_mps2) ** 2 * r.t_single_s,
+        "ok": not p.check(),
+        "time_ms": p.time_ms,
     }
 
 

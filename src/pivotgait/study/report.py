@@ -78,6 +78,36 @@ def _max_shift_mm(a: CaseResult, b: CaseResult) -> float:
     return 1000.0 * float(np.linalg.norm(fa - fb, axis=1).max())
 
 
+def _unscaled_lines(results: list[CaseResult], rows: list[dict[str, Any]]) -> list[str]:
+    out = [
+        "| target | SoW f_B / printed | ΔA'_printed of total [%] | ΔA'_printed above static [%] | "
+        "ΔA' (solved model) of total [%] | limit check |",
+        "|---|---|---|---|---|---|",
+    ]
+    for d in rows:
+        b = _find(results, "fig11", d["target"], COL_B)
+        if "error" in d or b is None or b.plan is None:
+            out.append(f"| {d['target']} | no plan: {d.get('error', '')} | | | | |")
+            continue
+        dt = _pct(d["A_prime_printed"], b.A_prime_printed)
+        dd = _pct(d["A_prime_printed"] - d["static"], b.A_prime_printed - b.static_A_prime)
+        ds = _pct(d["A_prime"], b.A_prime)
+        out.append(
+            f"| {d['target']} | {b.plan.sow} / {d['sow']} | {dt:+.3f} | {dd:+.2f} | {ds:+.4f} | "
+            f"{'ok' if d['ok'] else 'FAILED'} |"
+        )
+    return out
+
+
+def _unscaled_max(results: list[CaseResult], rows: list[dict[str, Any]]) -> float:
+    vals = []
+    for d in rows:
+        b = _find(results, "fig11", d["target"], COL_B)
+        if "error" not in d and b is not None and b.plan is not None and b.plan.sow == d["sow"]:
+            vals.append(abs(_pct(d["A_prime_printed"], b.A_prime_printed)))
+    return max(vals, default=math.nan)
+
+
 def _shift_text(results: list[CaseResult]) -> str:
     parts = []
     for t in ("A", "B", "C"):
@@ -227,6 +257,10 @@ def write_report(
         f"{ex['solved']:,.0f} N² s solved (static part {ex['static']:,.0f}). Optimising the printed "
         f"model changes its own A' by at most **{agg['max_abs_printed_total_same_k']:.3f} %** of the "
         "total at the same number of SoW: larger, but still not 5 % (see the last column).\n"
+        "* The printed model at the default, unscaled weight (its dynamic term then outweighs "
+        "Eq. 27 by about 160 times more than the solved one's):\n\n"
+        + "\n".join(_unscaled_lines(results, summary.get("printed_unscaled", [])))
+        + "\n\n"
         "* Heavier energy weights, target A (the default is 100):\n\n"
         + "\n".join(_sweep_lines(summary.get("weight_sweep", [])))
         + "\n\n"
@@ -340,7 +374,10 @@ def write_report(
         "of the total (LIPM solved) at the same SoW, not \"5 percent or more\"; ≤ "
         f"{agg['max_abs_dyn_same_k']:.1f} % of the part above static. Eq. 24 as printed carries an extra "
         "1/T_c in P and Q (velocity coefficients of Eq. 21-22), which inflates the dynamic term, "
-        f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total.\n"
+        f"but even in that model the change is ≤ {agg['max_abs_printed_total_same_k']:.2f} % of the total "
+        "with the scaled weight and ≤ "
+        f"{_unscaled_max(results, summary.get('printed_unscaled', [])):.2f} % with the default one: "
+        "the closest to the paper's figure, still below 5 %.\n"
         "* Even the heaviest energy weight of the sweep, which moves footsteps by up to "
         f"{_sweep_shift_mm(summary.get('weight_sweep', [])):.0f} mm, leaves "
         f"the total A' within {_sweep_max(summary.get('weight_sweep', [])):.2f} % of the f_B plan's "
