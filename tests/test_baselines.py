@@ -24,9 +24,7 @@ START = np.array([0.0, 0.0, 0.0, 0.19, 0.19])
 def _problems() -> list[Problem]:
     return [
         Problem(robot=HRP2, start=START, goal=np.array([1.0, 1.0, 0.0]), k=4),
-        Problem(
-            robot=HRP2, start=START, goal=np.array([1.0, -1.0, 0.0]), k=5, turn="cw", forward=True
-        ),
+        Problem(robot=HRP2, start=START, goal=np.array([1.0, -1.0, 0.0]), k=5, turn="cw", forward=True),
         Problem(
             robot=HRP2,
             start=np.array([0.3, -0.2, 0.4, 0.21, 0.2]),
@@ -117,10 +115,24 @@ def test_slsqp_solution_is_a_kkt_point_of_the_same_objective() -> None:
     prob = _problems()[0]
     sol = slsqp.solve(prob, initial_guess(prob))
     assert sol.success
-    # from its own optimum, pivotgait's SQP stays at (or improves) the same objective
-    again = pivotgait.solvers.sqp.solve(prob, sol.z)
-    assert again.success
-    assert again.objective <= sol.objective * (1 + 1e-6)
+    z = sol.z
+    _, g, _ = prob.objective_value(z)
+    _, Jr = prob.goal_residual(z)
+    gap, Jg = prob.clearance(z)
+    lin = prob.A_lin @ z - prob.b_lin
+    tol = 1e-6
+    # active inequalities, written as c(z) <= 0 with gradient rows
+    rows = [prob.A_lin[i] for i in np.flatnonzero(lin > -tol)]
+    rows += [-Jg[i] for i in np.flatnonzero(gap - HRP2.clearance_m < tol)]
+    eye = np.eye(prob.n)
+    rows += [eye[i] for i in np.flatnonzero(z > prob.ub - tol)]
+    rows += [-eye[i] for i in np.flatnonzero(z < prob.lb + tol)]
+    n_in = len(rows)
+    C = np.vstack([*rows, *Jr]) if rows else Jr
+    # grad V + C' mult = 0, with mult >= 0 on the inequalities
+    mult, *_ = np.linalg.lstsq(C.T, -g, rcond=None)
+    assert np.linalg.norm(g + C.T @ mult) <= 1e-3 * np.linalg.norm(g)
+    assert (mult[:n_in] >= -1e-3 * np.abs(mult).max()).all()
 
 
 def test_unknown_baseline_and_heading_branch() -> None:
