@@ -110,6 +110,7 @@ def run_goal(
     chk = pat.check()
     rec["walk_time_s"] = pat.duration_s
     rec["zmp_margin_lipm_m"] = chk.zmp_margin_m
+    rec["swing_clearance_m"] = chk.swing_clearance_m
     try:
         ik = solve_walk_ik(hum, pat)
     except InputError as exc:
@@ -178,6 +179,34 @@ def _render_target(hum: Humanoid, robot: Robot, label: str, out: Path) -> int:
     return 0
 
 
+def ablation_table(records: list[tuple[str, dict[str, Any]]], configs: Sequence[str]) -> str:
+    """Markdown: per configuration, falls and final errors over the walks that stood."""
+    rows = [
+        "| configuration | fell | within 0.05 m and 5° | final pos err max / median [mm] "
+        "| final heading err max [°] | CoP margin min [mm] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for cfg in configs:
+        sims = [rec[cfg] for _, rec in records if cfg in rec]
+        stood = [s for s in sims if not s["fell"]]
+        ok = [
+            s
+            for s in stood
+            if s["final_position_error_m"] <= 0.05 and s["final_heading_error_rad"] <= math.radians(5)
+        ]
+        if stood:
+            pos = np.array([s["final_position_error_m"] for s in stood]) * 1000
+            head = max(math.degrees(s["final_heading_error_rad"]) for s in stood)
+            cop = min(s["cop_margin_min_m"] for s in stood) * 1000
+            rows.append(
+                f"| {cfg} | {len(sims) - len(stood)}/{len(sims)} | {len(ok)}/{len(sims)} | "
+                f"{pos.max():.1f} / {np.median(pos):.1f} | {head:.2f} | {cop:.1f} |"
+            )
+        else:
+            rows.append(f"| {cfg} | {len(sims)}/{len(sims)} | 0/{len(sims)} | – | – | – |")
+    return "\n".join(rows)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: see the module docstring."""
     ap = argparse.ArgumentParser(prog="python -m pivotgait.walk.evaluate")
@@ -206,6 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             json.dumps({lbl: r for lbl, r in records}, indent=1, allow_nan=True) + "\n"
         )
     md = "\n\n".join(table(records, c.name) for c in configs)
+    md += "\n\n" + ablation_table(records, [c.name for c in configs])
     (out / "walks.md").write_text(md + "\n")
     print(md)
     return 0
