@@ -177,7 +177,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .study.demo import run_demo
 
-    run_demo(Path(args.out), quick=args.quick, progress=True)
+    summary = run_demo(Path(args.out), quick=args.quick, progress=True)
+    if not summary.get("all_plans_ok", True):
+        print("pivotgait: a plan of the study failed its limit check; see report.md", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    print(f"demo written to {args.out}/ (report.md)", file=sys.stderr)
     return EXIT_OK
 
 
