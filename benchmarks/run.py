@@ -346,6 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     goals = make_goals(n_rand)
     date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     load0 = os.getloadavg()
+    mach = machine()  # at the start: the code the run imports
     t_start = time.perf_counter()
     N = len(goals)
     R: dict[str, list[Any]] = {
@@ -403,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
             "load": load0,
             "load_end": os.getloadavg(),
             "import": imp,
-            "machine": machine(),
+            "machine": mach,
             "build_s": ipopt.BUILD_SECONDS[0],
         },
     }
