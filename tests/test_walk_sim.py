@@ -300,3 +300,43 @@ def test_short_mujoco_walk_contact_forces(short_walk, talos) -> None:  # type: i
     stance_force = sim.force_right_n[k_mid] if ph.support == "right" else sim.force_left_n[k_mid]
     assert swing_force == 0.0
     assert stance_force == pytest.approx(weight, rel=0.1)
+
+
+def test_render_gif_and_tracking_plot(talos, short_walk, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from dataclasses import replace as dc_replace
+
+    anim = pytest.importorskip("pivotgait.walk.anim")
+    pytest.importorskip("imageio")
+    pat, _, sim = short_walk
+    fig = anim.plot_tracking(pat, sim)
+    fig.savefig(tmp_path / "tracking.png")
+    assert (tmp_path / "tracking.png").stat().st_size > 10_000
+    few = dc_replace(sim, t=sim.t[:41], qpos=sim.qpos[:41])  # 0.2 s: 3 frames at 10 fps
+    try:
+        gif = anim.render_gif(talos, pat, few, tmp_path / "walk.gif", width=160, height=120)
+    except Exception as exc:  # no OpenGL context on this machine (e.g. no EGL)
+        pytest.skip(f"headless rendering unavailable: {exc}")
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(gif)
+    assert len(frames) == 3
+    assert frames[0].shape[:2] == (120, 160)
+    assert np.std(frames[0]) > 5.0  # a picture, not a blank frame
+
+
+def test_run_goal_records_the_closing_table_fields(talos) -> None:  # type: ignore[no-untyped-def]
+    evaluate = pytest.importorskip("pivotgait.walk.evaluate")
+    rec = evaluate.run_goal(talos, TALOS, (0.0, 0.6, 0.0))
+    for key in (
+        "sow",
+        "walk_time_s",
+        "zmp_margin_lipm_m",
+        "zmp_margin_multibody_m",
+        "ik_foot_error_max_m",
+        "swing_clearance_m",
+    ):
+        assert key in rec, key
+    sim = rec["filter+ff+stab"]
+    assert not sim["fell"]
+    assert sim["final_position_error_m"] < 0.05
+    assert rec["zmp_margin_multibody_m"] > 0.03
