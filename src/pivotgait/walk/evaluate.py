@@ -7,7 +7,7 @@ whole-body IK, computes the multibody ZMP, plays it in MuJoCo, and writes
 ``walks.json`` and ``walks.md`` (one row per goal). ``--ablation`` also plays
 every walk without the stabiliser, without the feed-forward torques, and
 without both. ``--gif A`` (or ``B``) instead walks that target once through the
-whole chain and writes the pattern files, ``walk_<label>.gif`` (the model walking
+whole chain and writes the LIPM pattern's files (``write_walk``), ``walk_<label>.gif`` (the model walking
 over its footprints) and ``tracking_<label>.png``. Needs the ``[sim]`` extra.
 """
 
@@ -170,8 +170,9 @@ def _render_target(hum: Humanoid, robot: Robot, label: str, out: Path) -> int:
     goal, turn = GOALS_AB[label]
     start = (0.0, 0.0, 0.0, robot.l_min_m, robot.l_min_m)
     p = plan_fn(goal, start=start, robot=robot, turn=turn)
-    pat, ik, _ = dynamics_filter(hum, walking_pattern(p.footsteps, robot=robot))
-    write_walk(pat, out)
+    lipm = walking_pattern(p.footsteps, robot=robot)
+    write_walk(lipm, out)  # the LIPM pattern (its plots show the cart-table ZMP)
+    pat, ik, _ = dynamics_filter(hum, lipm)
     sim = simulate(hum, pat, ik)
     plot_tracking(pat, sim).savefig(out / f"tracking_{label}.png", dpi=100)
     gif = render_gif(hum, pat, sim, out / f"walk_{label}.gif")
