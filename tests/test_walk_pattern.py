@@ -264,11 +264,14 @@ def test_short_start_kicks_the_zmp_out() -> None:
     assert bad.zmp_margin_time_s < 0.1
 
 
-def test_standing_only_pattern() -> None:
+def test_standing_only_pattern(tmp_path) -> None:  # type: ignore[no-untyped-def]
     steps = straight(0)[:2]
     pat = walking_pattern(steps, robot=HRP2, t_start_s=1.0, t_end_s=1.0)
     chk = pat.check()
     assert chk.ok
+    assert chk.swing_clearance_m == math.inf
+    doc = json.loads(pat.to_json(tmp_path / "stand.json").read_text())
+    assert doc["check"]["swing_clearance_m"] is None
     np.testing.assert_allclose(pat.com[:, :2], np.tile([W / 2, 0.0], (pat.n, 1)), atol=1e-12)
 
 

@@ -399,8 +399,17 @@ class WalkCheck:
     ok: bool
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form."""
-        return {k: (bool(v) if k == "ok" else float(v)) for k, v in self.__dict__.items()}
+        """The JSON form.
+
+        A non-finite figure (the clearance of a walk without swings) becomes None.
+        """
+        out: dict[str, Any] = {}
+        for k, v in self.__dict__.items():
+            if k == "ok":
+                out[k] = bool(v)
+            else:
+                out[k] = float(v) if math.isfinite(v) else None
+        return out
 
 
 @dataclass(frozen=True)
