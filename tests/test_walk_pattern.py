@@ -410,3 +410,21 @@ def test_pivot_swing_goes_around_the_support_foot() -> None:
     assert pivot.left[k1, 1] == pytest.approx(1.0, abs=1e-12)
     with pytest.raises(InputError, match="swing_path"):
         walking_pattern(steps, robot=talos, swing_path="arc")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("goal", "turn"),
+    [((1.0, 1.0, 0.0), None), ((1.0, 1.0, math.pi), "cw"), ((1.0, -1.0, 0.0), "cw")],
+    ids=["A", "B", "C"],
+)
+def test_paper_targets_zmp_inside_support_polygon(goal: tuple[float, float, float], turn) -> None:  # type: ignore[no-untyped-def]
+    import pivotgait
+
+    plan = pivotgait.plan(goal, turn=turn)
+    pat = walking_pattern(plan.footsteps, robot=plan.robot)
+    chk = pat.check(min_zmp_margin_m=0.03)
+    assert chk.ok, chk
+    assert len(plan.footsteps) == 2 + 2 * plan.sow
+    assert pat.duration_s == pytest.approx(
+        2.2 + 2 * plan.sow * HRP2.t_single_s + (2 * plan.sow - 1) * HRP2.t_double_s + 1.5
+    )
