@@ -56,3 +56,12 @@ def test_missing_field_and_bad_toml(tmp_path):
         load_robot(bad)
     with pytest.raises(ProfileError, match="cannot read"):
         load_robot(tmp_path / "none.toml")
+
+
+def test_shipped_talos_profile_loads_by_name():
+    r = get_robot("talos")
+    assert r.name == "talos" and r.l_min_m < r.l_max_m
+    import pivotgait
+
+    p = pivotgait.plan((0.8, 0.5, 0.0), robot="talos", start=(0, 0, 0, r.l_min_m, r.l_min_m))
+    assert p.robot.name == "talos" and p.check() == []

@@ -196,6 +196,12 @@ HRP2 = Robot(
 BUILTIN: dict[str, Robot] = {"hrp2": HRP2}
 
 
+def builtin_names() -> list[str]:
+    """Names accepted by :func:`get_robot`: HRP-2 and the profiles shipped in ``pivotgait/data``."""
+    shipped = sorted(p.stem for p in (Path(__file__).parent / "data").glob("*.toml"))
+    return [*BUILTIN, *(n for n in shipped if n not in BUILTIN)]
+
+
 def robot_from_dict(data: dict[str, Any], *, source: str = "profile") -> Robot:
     """Build a :class:`Robot` from a mapping with the profile's field names.
 
@@ -269,7 +275,12 @@ def get_robot(spec: Robot | str | Path | None) -> Robot:
         key = str(spec)
         if key.lower() in BUILTIN:
             return BUILTIN[key.lower()]
+        packaged = Path(__file__).parent / "data" / f"{key.lower()}.toml"
+        if key.isidentifier() and packaged.is_file():
+            return load_robot(packaged)
         if key.lower().endswith(".toml") or Path(key).exists():
             return load_robot(key)
-        raise ProfileError(f"unknown robot {key!r}; valid: {', '.join(BUILTIN)} or a path to a .toml profile")
+        raise ProfileError(
+            f"unknown robot {key!r}; valid: {', '.join(builtin_names())} or a path to a .toml profile"
+        )
     raise ProfileError(f"robot must be a Robot, a name or a path, got {type(spec).__name__}")
