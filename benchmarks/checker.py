@@ -71,10 +71,7 @@ def rect_distance(P: FloatArray, Q: FloatArray) -> float:
     if _overlap(P, Q):
         return -1.0
     return min(
-        _point_segment(v, B[i], B[(i + 1) % 4])
-        for A, B in ((P, Q), (Q, P))
-        for v in A
-        for i in range(4)
+        _point_segment(v, B[i], B[(i + 1) % 4]) for A, B in ((P, Q), (Q, P)) for v in A for i in range(4)
     )
 
 

@@ -65,9 +65,7 @@ def main(argv: list[str] | None = None) -> int:
                 break
             r = MOVE_M * math.sqrt(rng.uniform())
             phi = rng.uniform(-math.pi, math.pi)
-            goal = goal + np.array(
-                [r * math.cos(phi), r * math.sin(phi), rng.uniform(-1, 1) * MOVE_RAD]
-            )
+            goal = goal + np.array([r * math.cos(phi), r * math.sin(phi), rng.uniform(-1, 1) * MOVE_RAD])
             stance = cur.footsteps[2:4]
             t0 = time.perf_counter()
             try:
@@ -80,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
             times.append((time.perf_counter() - t0) * 1e3)
             problems = check(
                 new.footsteps,
-                start=new.start,
+                start=[float(v) for v in new.start],
                 goal=goal,
                 robot=pivotgait.HRP2,
                 final_stance=str(new.options.get("final_stance", "parallel")),

@@ -237,9 +237,7 @@ def _pct(x: list[float], q: float) -> float:
     return float(np.percentile(x, q)) if x else math.nan
 
 
-def summarise(
-    recs: list[dict[str, Any]], ref: list[dict[str, Any]], ipo: list[dict[str, Any]]
-) -> dict[str, Any]:
+def summarise(recs: list[Any], ref: list[Any], ipo: list[Any]) -> dict[str, Any]:
     """Success, times, objective vs IPOPT (same k), SoW, per-goal time ratio vs ``ref``."""
     idx = [i for i, r in enumerate(recs) if r is not None]
     ok = [i for i in idx if recs[i]["ok"]]
@@ -385,8 +383,9 @@ def main(argv: list[str] | None = None) -> int:
             r = R[m][i]
             if r is not None:
                 line += f" | {m} {r['ms']:.1f} k={r['sow']} {'ok' if r['ok'] else 'FAIL'}"
-        if fewest[i] is not None:
-            line += f" | k-1: {'FOUND' if fewest[i]['found'] else 'none'} ({fewest[i]['by']})"
+        fi = fewest[i]
+        if fi is not None:
+            line += f" | k-1: {'FOUND' if fi['found'] else 'none'} ({fi['by']})"
         print(line, flush=True)
     elapsed = time.perf_counter() - t_start
     imp = import_time()
