@@ -34,6 +34,8 @@ def test_targets_paper_method(name):
     assert p.method == "paper"
     assert independent_check(p.to_dict(), HRP2) == []
     assert p.goal_error <= 5e-4
+    if turn == "cw":
+        assert p.states[1, 2] - p.states[0, 2] < 0  # the commanded turn holds in this mode too
 
 
 def test_energy_optimisation_does_not_raise_energy():

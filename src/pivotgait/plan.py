@@ -103,6 +103,11 @@ class Plan:
                     out.append(
                         Violation(f"pivot_{name}", 2 * k + 2, float(val), f"[-{pmax:.6g}, {pmax:.6g}] rad")
                     )
+        turn = self.options.get("turn")
+        if turn in ("cw", "ccw") and self.sow >= 1:
+            dth = float(self.states[1, 2] - self.states[0, 2])
+            if (turn == "cw" and dth >= 0) or (turn == "ccw" and dth <= 0):
+                out.append(Violation("turn", 2, dth, f"first stage turns {turn}"))
         err = self.goal_residual()
         if err > GOAL_TOL:
             out.append(Violation("goal", -1, err, f"<= {GOAL_TOL}"))

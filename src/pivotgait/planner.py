@@ -222,8 +222,8 @@ def plan(
         if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
             raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
         k_hi = int(k_max)
-    # the paper (Sec. III-E) commands the turn through the desired inputs of Eq. 27 only;
-    # the default method makes it a constraint and then walks forward
+    # a commanded turn (Sec. III-E) sets the desired inputs of Eq. 27 and a first-stage
+    # limit (a penalty in the paper method); the default method then also walks forward
     fwd = (turn_t is not None and meth == "sqp") if forward is None else bool(forward)
     k_first = k_eq5 if meth == "paper" else k_lb
     attempts: list[Attempt] = []
@@ -249,7 +249,7 @@ def plan(
             turn=turn_t,
             final_stance=stance,
             forward=fwd,
-            turn_constraint=meth == "sqp",
+            turn_constraint=True,
         )
         sol, tried = _solve_k(prob, meth, record=record, path=path)
         iterations += sum(s.iterations for s in tried)

@@ -90,9 +90,9 @@ class Problem:
         forward: forbid backward swings after the first stage (pivots >= 0); the
             planner sets it when a turn is commanded, so that the robot turns and
             then walks forward as in Fig. 11.
-        turn_constraint: make the commanded turn a hard constraint of the first stage
-            (default); False leaves it to the desired inputs of Eq. 27 alone, as the
-            paper does (used by ``method="paper"``).
+        turn_constraint: add the commanded turn as a limit of the first stage (a linear
+            row; the paper method treats it as a penalty like every limit); False leaves
+            it to the desired inputs of Eq. 27 alone.
     """
 
     def __init__(
