@@ -56,7 +56,7 @@ def _numbers(name: str, value: Any, count: int) -> FloatArray:
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
             raise InputError(f"{name}[{i}] must be a number, got {type(v).__name__} {v!r}")
         if not math.isfinite(float(v)):
-            raise InputError(f"{name}[{i}] = {v!r} is not finite; valid: any finite number")
+            raise InputError(f"{name}[{i}] = {float(v)!r} is not finite; valid: any finite number")
         out[i] = float(v)
     return out
 
@@ -66,13 +66,13 @@ def validate_start(start: FloatArray, robot: Robot) -> None:
     for i, name in ((3, "l1"), (4, "l2")):
         if not (robot.l_min_m <= start[i] <= robot.l_max_m):
             raise InputError(
-                f"start {name} = {start[i]!r} m is outside the robot's foot distance range; "
+                f"start {name} = {float(start[i])!r} m is outside the robot's foot distance range; "
                 f"valid: {robot.l_min_m} <= {name} <= {robot.l_max_m} m"
             )
     gap = start[3] - robot.sole_width_m
     if gap < robot.clearance_m:
         raise InputError(
-            f"start l1 = {start[3]!r} m puts the parallel soles {gap:.4f} m apart; "
+            f"start l1 = {float(start[3])!r} m puts the parallel soles {gap:.4f} m apart; "
             f"valid: l1 >= sole_width_m + clearance_m = {robot.sole_width_m + robot.clearance_m:.4f} m"
         )
 
