@@ -409,12 +409,8 @@ def test_fuzz_harness_smoke() -> None:
     assert res["findings"] == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="planner.validate_start formats the value with !r of a numpy float: "
-    "'start l1 = np.float64(0.1) m ...' instead of 'start l1 = 0.1 m ...'",
-)
 def test_start_error_names_the_plain_value() -> None:
+    """Regression: the message once read 'start l1 = np.float64(0.1) m'."""
     with pytest.raises(InputError) as info:
         pivotgait.plan((1, 1, 0), start=(0, 0, 0, 0.10, 0.19))
     assert "np.float64" not in str(info.value)
