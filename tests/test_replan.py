@@ -118,14 +118,13 @@ def test_replan_errors(walk: pivotgait.Plan) -> None:
         replan(walk, 1, (3.0, 3.0, 0.0), k_max=2)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="pivotgait/__init__.py: once the submodule pivotgait.replan is imported, the "
-    "attribute pivotgait.replan is that module, not the lazy replan() function",
-)
 def test_top_level_replan_is_the_function_after_submodule_import() -> None:
-    import pivotgait.replan as module
+    import importlib
+    import sys
 
+    importlib.import_module("pivotgait.replan")
+    module = sys.modules["pivotgait.replan"]
+    assert callable(pivotgait.replan)
     assert pivotgait.replan is module.replan
 
 
