@@ -193,7 +193,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         args.goals, args.out, workers=args.workers, scheduler=args.scheduler, progress=True, **kw
     )
     print(summary, file=sys.stderr)
-    return EXIT_OK
+    return int(getattr(summary, "exit_code", EXIT_OK))
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:

@@ -205,7 +205,17 @@ def check_footsteps(footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-
         dist = math.hypot(sw.x - sup.x, sw.y - sup.y)
         if not (robot.l_min_m - tol <= dist <= robot.l_max_m + tol):
             out.append(Violation("distance", m, dist, f"[{robot.l_min_m}, {robot.l_max_m}] m"))
-        gap = sole_distance(sup, sw, robot=robot)
+        # the separating-axis gap is a lower bound of the distance: the exact (slower)
+        # distance is needed only when it does not already prove the clearance
+        sat = sat_gap_value(
+            np.array([[sup.x, sup.y]]),
+            np.array([sup.yaw]),
+            np.array([[sw.x, sw.y]]),
+            np.array([sw.yaw]),
+            half_length_m=robot.sole_length_m / 2,
+            half_width_m=robot.sole_width_m / 2,
+        )[0]
+        gap = sat if sat >= robot.clearance_m else sole_distance(sup, sw, robot=robot)
         if gap < robot.clearance_m - tol:
             out.append(Violation("clearance", m, gap, f">= {robot.clearance_m} m"))
         if m == 1:
