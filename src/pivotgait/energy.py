@@ -48,7 +48,6 @@ __all__ = [
     "SwingIntegrals",
     "chain_energy",
     "com_path",
-    "double_support_rho_prime",
     "swing_integrals",
     "swing_rho",
     "swing_rho_prime",
@@ -245,30 +244,3 @@ def chain_energy_value(lam_all: FloatArray, pivots: FloatArray, *, integrals: Sw
     b = 0.5 * lam_all[1:]
     dyn = a * a * it.aa + b * b * it.bb + 2.0 * a * b * np.cos(pivots) * it.ab
     return float(pivots.shape[0] * it.static + it.scale * dyn.sum())
-
-
-def double_support_rho_prime(
-    c0: ArrayLike, c1: ArrayLike, v0: ArrayLike, v1: ArrayLike, *, robot: Robot
-) -> float:
-    """rho' of one double-support phase [N^2 s] (used by the study of Fig. 12).
-
-    Definition (the paper leaves it open): during the ``t_double_s`` of double
-    support the CoM follows the cubic (Hermite) curve that joins the end of one
-    single support to the start of the next with matching positions ``c0, c1`` [m]
-    and velocities ``v0, v1`` [m/s]; the ground reaction is Eq. 8's
-    ``f = M sqrt(|c''|^2 + g^2)`` and ``rho' = int f^2 dt``.
-    """
-    Td = robot.t_double_s
-    t = 0.5 * Td * (_GL_X + 1.0)
-    s = t / Td
-    p0, p1 = np.asarray(c0, float), np.asarray(c1, float)
-    m0, m1 = np.asarray(v0, float) * Td, np.asarray(v1, float) * Td
-    # second derivative of the cubic Hermite basis, per unit s, divided by Td^2
-    h00 = 12 * s - 6
-    h10 = 6 * s - 4
-    h01 = -12 * s + 6
-    h11 = 6 * s - 2
-    acc = (np.outer(h00, p0) + np.outer(h10, m0) + np.outer(h01, p1) + np.outer(h11, m1)) / Td**2
-    M, g = robot.mass_kg, robot.gravity_mps2
-    f2 = M * M * ((acc * acc).sum(axis=1) + g * g)
-    return float(0.5 * Td * (_GL_W @ f2))

@@ -41,7 +41,6 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
     bearing = math.atan2(dvec[1], dvec[0])
     mid = bearing - math.pi / 2 + (math.pi if backward else 0.0)
     mid = th0 + wrap_angle(mid - th0)
-    thd_b = mid + wrap_angle(thd - mid)
     if prob.turn == "cw" and mid > th0:
         mid -= 2 * math.pi
     if prob.turn == "ccw" and mid < th0:
@@ -59,7 +58,6 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
             sig[t] = mid + (thd - mid) * (t - t2) / max(1, k - t2)
         f = np.clip((t - t1 / 2) / max(1e-9, (t2 + (k - t2) / 2) - t1 / 2), 0.0, 1.0)
         centres[t] = c0 + f * dvec
-    del thd_b
     return centres, sig
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .footsteps import Footstep, sole_corners, wrap_angle
+from .footsteps import Footstep, wrap_angle
 from .robot import Robot
 
 __all__ = ["Violation", "check_footsteps", "sat_gap", "sole_distance"]
@@ -236,8 +236,3 @@ def check_footsteps(footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-
                 )
             )
     return out
-
-
-def sole_polygon(f: Footstep, *, robot: Robot) -> FloatArray:
-    """Sole corners of a footstep for this robot, shape (4, 2) [m]."""
-    return sole_corners(f.x, f.y, f.yaw, length_m=robot.sole_length_m, width_m=robot.sole_width_m)

@@ -13,7 +13,7 @@ from .energy import Variant, chain_energy, swing_integrals, swing_rho
 from .errors import Attempt
 from .footsteps import Footstep, wrap_angle
 from .limits import Violation, check_footsteps
-from .model import chain_from_inputs, rollout
+from .model import chain_from_inputs
 from .robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -148,8 +148,3 @@ class Plan:
     def summary_rows(self) -> list[tuple[int, str, float, float, float]]:
         """``(index, side, x, y, yaw)`` per footstep, for tables."""
         return [(i, f.side, f.x, f.y, f.yaw) for i, f in enumerate(self.footsteps)]
-
-
-def states_from_inputs(start: FloatArray, inputs: FloatArray) -> FloatArray:
-    """States of Eq. 3-4 for the inputs (a thin alias of :func:`pivotgait.model.rollout`)."""
-    return rollout(start, inputs)

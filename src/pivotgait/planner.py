@@ -39,7 +39,7 @@ FINAL_STANCES = ("parallel", "free")
 DEFAULT_START = (0.0, 0.0, 0.0, 0.19, 0.19)
 DEFAULT_MAX_DISTANCE_M = 10.0
 
-__all__ = ["DEFAULT_START", "METHODS", "k_bounds", "plan", "validate_start"]
+__all__ = ["DEFAULT_START", "METHODS", "heading_branch", "k_bounds", "make_plan", "plan", "validate_start"]
 
 
 def _numbers(name: str, value: Any, count: int) -> FloatArray:
@@ -77,13 +77,18 @@ def validate_start(start: FloatArray, robot: Robot) -> None:
         )
 
 
-def _heading_delta(theta0: float, theta_d: float, turn: Turn | None) -> float:
+def heading_branch(theta0: float, theta_d: float, turn: Turn | None) -> float:
+    """The goal heading on the branch the planner aims at [rad].
+
+    ``theta0 + wrap(theta_d - theta0)``, with a half turn taken clockwise (``-pi``)
+    when ``turn="cw"`` and counter-clockwise (``+pi``) when ``turn="ccw"``.
+    """
     d = wrap_angle(theta_d - theta0)
     if turn == "cw" and d >= math.pi - 1e-9:
         d -= 2 * math.pi
     if turn == "ccw" and d <= -math.pi + 1e-9:
         d += 2 * math.pi
-    return d
+    return theta0 + d
 
 
 def k_bounds(
@@ -211,11 +216,9 @@ def plan(
     turn_t: Turn | None = turn  # type: ignore[assignment]
     stance: FinalStance = final_stance  # type: ignore[assignment]
     g_branch = g.copy()
-    g_branch[2] = q0[2] + _heading_delta(q0[2], g[2], turn_t)
+    g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn_t)
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
     k_eq5, k_lb = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
-    if turn_t is not None:
-        k_lb = max(k_lb, 1)
     if k_max is None:
         k_hi = k_lb + 10
     else:
@@ -261,7 +264,9 @@ def plan(
             worst = tried[-1]
             attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
             continue
-        result = _make_plan(prob, sol, g, meth, iterations, t0, attempts, k_eq5, energy, turn, final_stance)
+        result = make_plan(
+            prob, sol, g, method=meth, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
+        )
         problems = result.check()
         if problems:
             attempts.append(Attempt(k, "limit", err_k, "; ".join(str(v) for v in problems[:3])))
@@ -278,42 +283,47 @@ def plan(
     )
 
 
-def _make_plan(
+def make_plan(
     prob: Problem,
     sol: Solution,
     goal: FloatArray,
+    *,
     method: str,
     iterations: int,
-    t0: float,
-    attempts: list[Attempt],
-    k_eq5: int,
-    energy: bool,
-    turn: str | None,
-    final_stance: str,
+    attempts: Sequence[Attempt] = (),
+    k_min_eq5: int = 0,
 ) -> Plan:
+    """A :class:`Plan` from a solution: inputs, states (Eq. 3-4), footsteps, energies, goal error.
+
+    ``time_ms`` is left to the caller (NaN here); every planner (the default, the
+    baselines, replanning) builds its plans through this one function.
+    """
     p, lam, _ = prob.unpack(sol.z)
     U = inputs_from_chain(prob.start, p, lam)
     states = rollout(prob.start, U)
     A, Ap, _, _ = plan_energy(prob.start, U, robot=prob.robot)
-    fs = prob.footsteps(sol.z)
     res = states[-1, :3] - goal
-    res[2] = wrap_angle(res[2])
-    plan_ = Plan(
+    res[2] = wrap_angle(float(res[2]))
+    return Plan(
         robot=prob.robot,
         start=prob.start.copy(),
-        goal=goal.copy(),
+        goal=np.asarray(goal, dtype=float).copy(),
         inputs=U,
         states=states,
-        footsteps=fs,
+        footsteps=prob.footsteps(sol.z),
         goal_error=float(np.linalg.norm(res)),
         energy_A=A,
         energy_A_prime=Ap,
         iterations=iterations,
-        time_ms=(time.perf_counter() - t0) * 1e3,
+        time_ms=math.nan,
         method=method,
         attempts=tuple(attempts),
-        k_min_eq5=k_eq5,
-        options={"energy": energy, "turn": turn, "final_stance": final_stance, "forward": prob.forward},
+        k_min_eq5=k_min_eq5,
+        options={
+            "energy": prob.energy,
+            "turn": prob.turn,
+            "final_stance": prob.final_stance,
+            "forward": prob.forward,
+        },
+        solution=sol,
     )
-    plan_.solution = sol
-    return plan_

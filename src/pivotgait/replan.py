@@ -38,7 +38,7 @@ from .footsteps import wrap_angle
 from .guess import initial_guess
 from .model import chain_from_inputs
 from .plan import GOAL_TOL, Plan
-from .planner import FINAL_STANCES, METHODS, TURNS, _heading_delta, _make_plan, _numbers, k_bounds
+from .planner import FINAL_STANCES, METHODS, TURNS, _numbers, heading_branch, k_bounds, make_plan
 from .problem import FinalStance, Objective, Problem, Solution, Turn
 from .solvers import paper as paper_solver
 from .solvers import sqp as sqp_solver
@@ -310,7 +310,7 @@ def replan(
     turn_t: Turn | None = turn  # type: ignore[assignment]
     stance: FinalStance = fs_name  # type: ignore[assignment]
     g_branch = g.copy()
-    g_branch[2] = q0[2] + _heading_delta(q0[2], g[2], turn_t)
+    g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn_t)
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
     k_eq5, k_lb = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
     if offsets != (0.0, 0.0):
@@ -373,8 +373,8 @@ def replan(
             iterations += sol.iterations
             if not sol.success:
                 continue
-            result = _make_plan(
-                prob, sol, g, meth, iterations, t0, attempts, k_eq5, bool(en), turn, fs_name
+            result = make_plan(
+                prob, sol, g, method=meth, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
             )
             problems = result.check()
             problems += _stance_kept(result, left, right)

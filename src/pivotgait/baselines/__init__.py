@@ -31,11 +31,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Attempt, InfeasibleError, InputError
-from ..footsteps import wrap_angle
 from ..guess import initial_guess
-from ..model import inputs_from_chain, rollout
-from ..plan import GOAL_TOL, Plan, plan_energy
-from ..planner import DEFAULT_START, k_bounds, validate_start
+from ..plan import GOAL_TOL, Plan
+from ..planner import DEFAULT_START, heading_branch, k_bounds, make_plan, validate_start
 from ..problem import FinalStance, Objective, Problem, Solution, Turn
 from ..robot import Robot, get_robot
 
@@ -72,20 +70,6 @@ def get_solver(baseline: str | SolveFn) -> SolveFn:
     return fn
 
 
-def heading_branch(theta0: float, theta_d: float, turn: Turn | None) -> float:
-    """The goal heading on the branch :func:`pivotgait.plan` uses [rad].
-
-    ``theta0 + wrap(theta_d - theta0)``, with a half turn taken clockwise (``-pi``)
-    when ``turn="cw"`` and counter-clockwise (``+pi``) when ``turn="ccw"``.
-    """
-    d = wrap_angle(theta_d - theta0)
-    if turn == "cw" and d >= math.pi - 1e-9:
-        d -= 2 * math.pi
-    if turn == "ccw" and d <= -math.pi + 1e-9:
-        d += 2 * math.pi
-    return theta0 + d
-
-
 def solve_k(
     prob: Problem, solver: SolveFn, guesses: Sequence[tuple[str, bool]] = GUESSES
 ) -> tuple[Solution | None, list[Solution]]:
@@ -101,35 +85,6 @@ def solve_k(
         if sol.success:
             return sol, tried
     return None, tried
-
-
-def make_plan(
-    prob: Problem, sol: Solution, goal: FloatArray, *, method: str, iterations: int
-) -> Plan:
-    """A :class:`Plan` from a solution (inputs, states, footsteps, energies, goal error)."""
-    p, lam, _ = prob.unpack(sol.z)
-    U = inputs_from_chain(prob.start, p, lam)
-    states = rollout(prob.start, U)
-    A, Ap, _, _ = plan_energy(prob.start, U, robot=prob.robot)
-    res = states[-1, :3] - goal
-    res[2] = wrap_angle(float(res[2]))
-    out = Plan(
-        robot=prob.robot,
-        start=prob.start.copy(),
-        goal=np.asarray(goal, dtype=float).copy(),
-        inputs=U,
-        states=states,
-        footsteps=prob.footsteps(sol.z),
-        goal_error=float(np.linalg.norm(res)),
-        energy_A=A,
-        energy_A_prime=Ap,
-        iterations=iterations,
-        time_ms=math.nan,
-        method=method,
-        options={"energy": prob.energy, "turn": prob.turn, "final_stance": prob.final_stance},
-    )
-    out.solution = sol
-    return out
 
 
 def plan_with(
@@ -184,8 +139,7 @@ def plan_with(
     _, k_lb = k_bounds(q0, g_branch, rob, final_stance=final_stance, l_goal_m=l_goal)
     k_hi = k_lb + 10 if k_max is None else int(k_max)
     attempts = [
-        Attempt(k, "certificate", math.nan, "below the reachability lower bound")
-        for k in range(1, k_lb)
+        Attempt(k, "certificate", math.nan, "below the reachability lower bound") for k in range(1, k_lb)
     ]
     fwd = (turn is not None) if forward is None else bool(forward)
     iterations = 0
@@ -205,9 +159,7 @@ def plan_with(
         iterations += sum(s.iterations for s in tried)
         err = min(s.goal_error for s in tried)
         if sol is None:
-            attempts.append(
-                Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)")
-            )
+            attempts.append(Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)"))
             continue
         result = make_plan(prob, sol, g, method=str(name), iterations=iterations)
         problems = result.check()
@@ -220,7 +172,6 @@ def plan_with(
         result.time_ms = (time.perf_counter() - t0 - ex) * 1e3
         return result
     raise InfeasibleError(
-        f"{name}: no plan within k_max = {k_hi} SoW "
-        f"(tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
+        f"{name}: no plan within k_max = {k_hi} SoW (tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
         tuple(attempts),
     )

@@ -28,6 +28,7 @@ import daqp
 import numpy as np
 from numpy.typing import NDArray
 
+from ..model import Chain
 from ..problem import Problem, Solution
 
 FloatArray = NDArray[np.float64]
@@ -257,11 +258,8 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
     return z
 
 
-def ch_hess(prob: Problem, ch: object, mu: FloatArray) -> FloatArray:
+def ch_hess(prob: Problem, ch: Chain, mu: FloatArray) -> FloatArray:
     """Curvature ``mu . d2(x^k, y^k)/dz2`` of the goal position rows, shape (n, n)."""
-    from ..model import Chain
-
-    assert isinstance(ch, Chain)
     H = np.zeros((prob.n, prob.n))
     m = prob.n_p + prob.n_lam
     H[:m, :m] = ch.goal_position_hessian(mu)

@@ -25,9 +25,9 @@ whole walk, so that it is a motion of the same pendulum and not a new model:
 Hence the energy is a quadratic form of the footstep coordinates,
 ``E = E_static + (M^2 / Tc^4) sum_axis F_axis' Q F_axis``, with an exact gradient.
 
-Why not the cubic Hermite of :func:`pivotgait.energy.double_support_rho_prime`:
-the single supports of Eq. 17-20 start and end at the segment midpoints, so a
-Hermite curve joining them would start and end at the *same* point while moving
+Why not a cubic Hermite curve through the double support: the single supports
+of Eq. 17-20 start and end at the segment midpoints, so a Hermite curve joining
+them would start and end at the *same* point while moving
 at about ``L / Tc = 0.4 m/s``: the CoM would have to run ahead and come back in
 0.1 s, with accelerations of the order of ``6 v / Td``, larger than g. The model
 here instead lets the double support shift where the single supports begin and
