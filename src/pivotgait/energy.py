@@ -50,6 +50,7 @@ __all__ = [
     "com_path",
     "swing_integrals",
     "swing_rho",
+    "swing_rho_many",
     "swing_rho_prime",
 ]
 
@@ -180,12 +181,29 @@ def com_path(
 
 def swing_rho(L1: float, L2: float, u: float, *, robot: Robot, variant: Variant = "solved") -> float:
     """Eq. 9's ``rho = int_0^T f(t) dt`` of one single support [N s], by Gauss-Legendre quadrature."""
-    T = robot.t_single_s
+    one = swing_rho_many(np.array([L1]), np.array([L2]), np.array([u]), robot=robot, variant=variant)
+    return float(one[0])
+
+
+def swing_rho_many(
+    L1: FloatArray, L2: FloatArray, u: FloatArray, *, robot: Robot, variant: Variant = "solved"
+) -> FloatArray:
+    """:func:`swing_rho` of many single supports at once [N s], shape of ``L1``.
+
+    ``|p(t)|^2 = a^2 L1^2 + b^2 L2^2 + 2 a b L1 L2 cos u`` with ``a``, ``b`` of
+    Eq. 24 (:func:`com_path`), integrated by 32-point Gauss-Legendre quadrature.
+    """
+    it = swing_integrals(robot, variant=variant)
+    T, tc = robot.t_single_s, robot.tc_s
     t = 0.5 * T * (_GL_X + 1.0)
-    p = com_path((L1, 0.0), (L2 * math.cos(u), L2 * math.sin(u)), t, robot=robot, variant=variant)
-    tc2 = robot.tc_s**2
-    f = robot.mass_kg * np.sqrt((p * p).sum(axis=1) / tc2**2 + robot.gravity_mps2**2)
-    return float(0.5 * T * (_GL_W @ f))
+    a = np.cosh(t / tc) - it.Q * np.sinh(t / tc)
+    b = it.P * np.sinh(t / tc)
+    L1 = np.asarray(L1, dtype=float)[:, None]
+    L2 = np.asarray(L2, dtype=float)[:, None]
+    c = np.cos(np.asarray(u, dtype=float))[:, None]
+    p2 = (a * L1) ** 2 + (b * L2) ** 2 + 2.0 * a * b * L1 * L2 * c
+    f = robot.mass_kg * np.sqrt(p2 / tc**4 + robot.gravity_mps2**2)
+    return np.asarray(0.5 * T * (f @ _GL_W), dtype=float)
 
 
 def chain_energy(

@@ -197,6 +197,18 @@ def check_footsteps(footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-
     """
     out: list[Violation] = []
     half_sector = robot.sector_half_angle_rad
+    # the separating-axis gap is a lower bound of the distance: the exact (slower)
+    # distance is needed only where it does not already prove the clearance
+    xy = np.array([[f.x, f.y] for f in footsteps]).reshape(-1, 2)
+    yaw = np.array([f.yaw for f in footsteps])
+    sats = sat_gap_value(
+        xy[:-1],
+        yaw[:-1],
+        xy[1:],
+        yaw[1:],
+        half_length_m=robot.sole_length_m / 2,
+        half_width_m=robot.sole_width_m / 2,
+    )
     for m in range(1, len(footsteps)):
         sup, sw = footsteps[m - 1], footsteps[m]
         if sup.side == sw.side:
@@ -205,16 +217,7 @@ def check_footsteps(footsteps: list[Footstep], *, robot: Robot, tol: float = 1e-
         dist = math.hypot(sw.x - sup.x, sw.y - sup.y)
         if not (robot.l_min_m - tol <= dist <= robot.l_max_m + tol):
             out.append(Violation("distance", m, dist, f"[{robot.l_min_m}, {robot.l_max_m}] m"))
-        # the separating-axis gap is a lower bound of the distance: the exact (slower)
-        # distance is needed only when it does not already prove the clearance
-        sat = sat_gap_value(
-            np.array([[sup.x, sup.y]]),
-            np.array([sup.yaw]),
-            np.array([[sw.x, sw.y]]),
-            np.array([sw.yaw]),
-            half_length_m=robot.sole_length_m / 2,
-            half_width_m=robot.sole_width_m / 2,
-        )[0]
+        sat = float(sats[m - 1])
         gap = sat if sat >= robot.clearance_m else sole_distance(sup, sw, robot=robot)
         if gap < robot.clearance_m - tol:
             out.append(Violation("clearance", m, gap, f">= {robot.clearance_m} m"))

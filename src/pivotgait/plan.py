@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .energy import Variant, chain_energy, swing_integrals, swing_rho
+from .energy import Variant, swing_integrals, swing_rho_many
 from .errors import Attempt
 from .footsteps import Footstep, wrap_angle
 from .limits import Violation, check_footsteps
@@ -34,13 +34,12 @@ def plan_energy(
     """
     p, lam = chain_from_inputs(start, inputs)
     lam_all = np.concatenate(([start[3]], lam))
-    Ap, rho_p, _, _ = chain_energy(lam_all, p, integrals=swing_integrals(robot, variant=variant))
-    rho = np.array(
-        [
-            swing_rho(lam_all[i] / 2, lam_all[i + 1] / 2, p[i], robot=robot, variant=variant)
-            for i in range(p.shape[0])
-        ]
-    )
+    it = swing_integrals(robot, variant=variant)
+    a, b = lam_all[:-1] / 2, lam_all[1:] / 2
+    # Eq. 25 per swing, the closed form of energy.swing_rho_prime without its derivatives
+    rho_p = it.static + it.scale * (a * a * it.aa + b * b * it.bb + 2.0 * a * b * np.cos(p) * it.ab)
+    Ap = float(rho_p.sum())
+    rho = swing_rho_many(lam_all[:-1] / 2, lam_all[1:] / 2, p, robot=robot, variant=variant)
     return float(rho.sum()), Ap, rho, rho_p
 
 

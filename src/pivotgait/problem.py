@@ -29,15 +29,22 @@ from numpy.typing import NDArray
 
 from .energy import SwingIntegrals, Variant, chain_energy, chain_energy_value, swing_integrals
 from .footsteps import Footstep
-from .limits import sat_gap, sat_gap_value
+from .limits import _EPS_ABS, sat_gap, sat_gap_value
 from .model import Chain
 from .robot import Robot
+
+try:  # the compiled hot path (setup.py builds it when a C compiler is available)
+    from . import _kernels
+except ImportError:  # pragma: no cover - exercised where no compiler is available
+    _kernels = None
 
 FloatArray = NDArray[np.float64]
 Turn = Literal["cw", "ccw"]
 FinalStance = Literal["parallel", "free"]
 
 __all__ = ["Objective", "Problem", "Solution"]
+
+_NO_MU = np.zeros(2)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,6 +142,7 @@ class Problem:
         self.n = self.n_p + self.n_lam + self.n_delta
         self.integrals: SwingIntegrals = swing_integrals(robot, variant=self.objective.variant)
         self._build_linear()
+        self._build_kernel_data()
 
     # -- layout ----------------------------------------------------------------------
     def unpack(self, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -174,6 +182,8 @@ class Problem:
             Ly[m, off + i] = 1.0
         self.Ls = Ls
         self.Ly = Ly
+        # constant yaw offsets of the footsteps (zero here; a stance with yawed feet sets them)
+        self.yaw_const = np.zeros(n_feet)
         # rows A z <= b
         rows: list[FloatArray] = []
         ub: list[float] = []
@@ -221,9 +231,110 @@ class Problem:
         ld = o.l_desired_m if o.l_desired_m is not None else 0.5 * (r.l_min_m + r.l_max_m)
         self.l_desired = ld
 
+    def _build_kernel_data(self) -> None:
+        """Constants of :meth:`evaluate` and :meth:`merit_terms` (layout: ``_kernels.c``)."""
+        o, r, it = self.objective, self.robot, self.integrals
+        self._prm = np.array(
+            [
+                o.w_B,
+                o.length_scale_m**2,
+                o.w_delta,
+                1.0 if self.energy else 0.0,
+                o.w_energy / (r.static_force_n**2),
+                it.aa,
+                it.bb,
+                it.ab,
+                it.scale,
+                it.static,
+                self.l_desired,
+                r.sole_length_m / 2,
+                r.sole_width_m / 2,
+                _EPS_ABS,
+                *self.start[:4],
+                *self.goal[:3],
+            ]
+        )
+        self._Ly_c = np.ascontiguousarray(self.Ly)
+        self._yc_c = np.ascontiguousarray(self.yaw_const, dtype=float)
+        self._A_lin_c = np.ascontiguousarray(self.A_lin.reshape(-1, self.n))
+        self._b_lin_c = np.ascontiguousarray(self.b_lin, dtype=float)
+        self._pd_c = np.ascontiguousarray(self.p_desired)
+        n_lin = self._A_lin_c.shape[0]
+        self._A_template = np.zeros((3 + n_lin + 2 * self.k, self.n))
+        self._A_template[3 : 3 + n_lin] = self._A_lin_c
+        self.compiled = _kernels is not None
+
+    def evaluate(
+        self, z: FloatArray, mu: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, FloatArray]:
+        """Everything one SQP iteration needs at ``z``, in one pass.
+
+        Args:
+            z: decision vector.
+            mu: weights of the goal position rows' curvature added to the Hessian
+                (the Lagrange multipliers of the last QP), or None.
+
+        Returns:
+            ``(r, A, V, g, H, gap)``: goal residual (3,); constraint matrix
+            ``A = [J_goal; A_lin; J_gap]`` of shape (3 + n_lin + 2k, n); V, its
+            gradient (n,) and Hessian (n, n) (plus the curvature when ``mu`` is
+            given); separating-axis gaps (2k,) [m]. Compiled when
+            ``pivotgait._kernels`` is built, numpy otherwise (the same numbers to
+            rounding, see tests/test_kernels.py).
+        """
+        z = np.ascontiguousarray(z, dtype=float)
+        if _kernels is not None and self.compiled:
+            r = np.empty(3)
+            A = self._A_template.copy()
+            g = np.empty(self.n)
+            H = np.empty((self.n, self.n))
+            gap = np.empty(2 * self.k)
+            m = _NO_MU if mu is None else np.ascontiguousarray(mu, dtype=float)
+            V = _kernels.evaluate(
+                2 * self.k, self._A_lin_c.shape[0], 1 if mu is not None else 0,
+                z, self._prm, self._pd_c, self._Ly_c, self._yc_c, m, r, A, g, H, gap,
+            )  # fmt: skip
+            return r, A, V, g, H, gap
+        ch = self.chain(z)
+        r, Jr = self.goal_residual(z, ch)
+        V, g, H = self.objective_value(z)
+        gap, Jg = self.clearance(z, ch)
+        if mu is not None and np.any(mu != 0.0):
+            m2 = self.n_p + self.n_lam
+            H = H.copy()
+            H[:m2, :m2] += ch.goal_position_hessian(mu)
+        A = np.vstack((Jr, self._A_lin_c, Jg))
+        return r, A, V, g, H, gap
+
+    def merit_terms(self, z: FloatArray, *, clearance_m: float) -> tuple[float, float, float, float, float]:
+        """``(V, infeasibility, |r|, min gap, max linear row)`` at ``z``, for line searches.
+
+        The infeasibility is the l1 sum of the goal residual, of the clearance
+        shortfalls below ``clearance_m`` [m] and of the linear rows' violations.
+        """
+        z = np.ascontiguousarray(z, dtype=float)
+        if _kernels is not None and self.compiled:
+            out: tuple[float, float, float, float, float] = _kernels.merit(
+                2 * self.k, z, self._prm, self._pd_c, self._Ly_c, self._yc_c, self._A_lin_c, self._b_lin_c,
+                clearance_m,
+            )
+            return out
+        ch = self.chain(z)
+        r = ch.goal() - self.goal
+        V = self.objective_only(z)
+        gap = self.clearance_only(z, ch)
+        lin = self._A_lin_c @ z - self._b_lin_c
+        infeas = (
+            float(np.abs(r).sum())
+            + float(np.maximum(0.0, clearance_m - gap).sum())
+            + float(np.maximum(0.0, lin).sum())
+        )
+        lmax = float(lin.max()) if lin.size else -math.inf
+        return V, infeas, float(np.linalg.norm(r)), float(gap.min()), lmax
+
     def yaws(self, z: FloatArray) -> FloatArray:
         """World toe heading of every footstep [rad], shape (2k + 2,)."""
-        return math.pi / 2 + self.start[2] + self.Ly @ z
+        return math.pi / 2 + self.start[2] + self.Ly @ z + self.yaw_const
 
     # -- objective ------------------------------------------------------------------
     def objective_terms(self, z: FloatArray) -> tuple[float, float, float]:
@@ -291,6 +402,10 @@ class Problem:
         J[:, : self.n_p + self.n_lam] = ch.goal_jacobian()
         return ch.goal() - self.goal, J
 
+    def goal_error_vector(self, z: FloatArray) -> FloatArray:
+        """``(x^k - x_d, y^k - y_d, theta^k - theta_d)`` alone [m, m, rad]."""
+        return self.chain(np.asarray(z, dtype=float)).goal() - self.goal
+
     # -- clearance ------------------------------------------------------------------
     def clearance(self, z: FloatArray, chain: Chain | None = None) -> tuple[FloatArray, FloatArray]:
         """Separating-axis gap of every (support, swing) pair [m], shape (2k,), and Jacobian (2k, n)."""
@@ -345,15 +460,13 @@ class Problem:
 
     def violations(self, z: FloatArray) -> dict[str, float]:
         """Largest violation of each kind of limit at ``z`` (0 when satisfied)."""
-        ch = self.chain(z)
-        r, _ = self.goal_residual(z, ch)
-        gap, _ = self.clearance(z, ch)
-        lin = self.A_lin @ z - self.b_lin
+        z = np.asarray(z, dtype=float)
+        _, _, res, gmin, lmax = self.merit_terms(z, clearance_m=self.robot.clearance_m)
         return {
-            "goal": float(np.linalg.norm(r)),
+            "goal": res,
             "bounds": float(max(0.0, (self.lb - z).max(), (z - self.ub).max())),
-            "linear": float(max(0.0, lin.max())) if lin.size else 0.0,
-            "clearance": float(max(0.0, (self.robot.clearance_m - gap).max())),
+            "linear": max(0.0, lmax),
+            "clearance": max(0.0, self.robot.clearance_m - gmin),
         }
 
 

@@ -71,8 +71,8 @@ class StanceProblem(Problem):
     def _build_linear(self) -> None:
         super()._build_linear()
         c0, c1 = self.yaw_offsets_rad
-        self._yaw_const = np.zeros(self.n_feet)
-        self._yaw_const[0], self._yaw_const[1] = c0, c1
+        self.yaw_const = np.zeros(self.n_feet)
+        self.yaw_const[0], self.yaw_const[1] = c0, c1
         # rows of footstep 2 (built first): sector +, sector -, relative yaw +, relative yaw -.
         # sector value = sigma_1 + pi/2 - yaw_1 = a z - c1; relative yaw = yaw_2 - yaw_1 = a z - c1.
         b = self.b_lin.copy()
@@ -81,10 +81,6 @@ class StanceProblem(Problem):
         b[2] += c1
         b[3] -= c1
         self.b_lin = b
-
-    def yaws(self, z: FloatArray) -> FloatArray:
-        """World toe heading of every footstep [rad], shape (2k + 2,)."""
-        return math.pi / 2 + self.start[2] + self.Ly @ z + self._yaw_const
 
 
 def _validate_plan(plan: Any) -> Plan:
@@ -178,15 +174,15 @@ def goal_correction(
     clr_act = np.zeros(2 * prob.k, dtype=bool)
     it = 0
     prev = math.inf
+    n_lin = prob.A_lin.shape[0]
     while it < max_iter:
         it += 1
-        ch = prob.chain(z)
-        r, J = prob.goal_residual(z, ch)
+        r, A, _, _, _, gap = prob.evaluate(z)
+        J, Jg = A[:3], A[3 + n_lin :]
         res = float(np.linalg.norm(r))
         if it > 2 and res > 0.25 * prev:
             break  # no quadratic convergence: the active limits block the goal
         prev = res
-        gap, Jg = prob.clearance(z, ch)
         clr_act |= gap - clr < 1e-6
         lin_res = prob.b_lin - prob.A_lin @ z
         lin_act |= lin_res < tol

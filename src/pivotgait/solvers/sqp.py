@@ -27,51 +27,69 @@ import math
 import daqp
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dpotrf
 
-from ..model import Chain
 from ..problem import Problem, Solution
 
 FloatArray = NDArray[np.float64]
 
 _SENSE_EQ = 5
+STALL_ITERATIONS = 5
+"""Iterations without a 10 % gain on the goal residual, with an elastic QP among them, that
+end a solve as infeasible."""
 CLEARANCE_MARGIN_M = 5e-6
 """The solver keeps the soles this much farther apart than the profile's clearance [m]."""
 _SENSE_EQ_SOFT = 5 + 8
+_DAQP_INFEASIBLE = -1
 _INF = 1e30
 
 
-def _make_pd(H: FloatArray, floor: float = 1e-6) -> FloatArray:
+def _make_pd(H: FloatArray, *, floor: float = 1e-6) -> FloatArray:
     """``H + tau I`` with the smallest tau (doubling) that admits a Cholesky factor.
 
-    Nocedal and Wright's Algorithm 3.3; a Cholesky test costs tens of microseconds
-    where an eigendecomposition costs milliseconds on a loaded machine.
+    Nocedal and Wright's Algorithm 3.3; LAPACK's ``dpotrf`` tells a failure in
+    microseconds, where an eigendecomposition costs milliseconds.
     """
     Hs = 0.5 * (H + H.T)
     d = np.diag(Hs)
-    tau = 0.0 if d.min() > floor else floor - float(d.min())
-    eye = np.eye(H.shape[0])
+    dmin = float(d.min())
+    tau = 0.0 if dmin > floor else floor - dmin
+    scale = 1e-3 * max(1.0, float(np.abs(d).max()))
+    idx = np.arange(H.shape[0])
     for _ in range(60):
-        try:
-            np.linalg.cholesky(Hs + tau * eye)
-        except np.linalg.LinAlgError:
-            tau = max(2.0 * tau, 1e-3 * max(1.0, float(np.abs(d).max())))
-            continue
-        return Hs + tau * eye if tau > 0 else Hs
-    return Hs + tau * eye
+        Ht = Hs.copy()
+        Ht[idx, idx] += tau
+        _, info = dpotrf(Ht, lower=1, clean=0, overwrite_a=0)
+        if info == 0:
+            return Ht
+        tau = max(2.0 * tau, scale)
+    Ht = Hs.copy()
+    Ht[idx, idx] += tau
+    return Ht
 
 
-def _merit(prob: Problem, z: FloatArray, nu: float) -> tuple[float, float, float]:
-    ch = prob.chain(z)
-    r = ch.goal() - prob.goal
-    V = prob.objective_only(z)
-    gap = prob.clearance_only(z, ch)
-    lin = prob.A_lin @ z - prob.b_lin
-    infeas = (
-        float(np.abs(r).sum())
-        + float(np.maximum(0.0, prob.robot.clearance_m + CLEARANCE_MARGIN_M - gap).sum())
-        + float(np.maximum(0.0, lin).sum())
-    )
-    return V + nu * infeas, infeas, float(np.linalg.norm(r))
+def _merit(prob: Problem, z: FloatArray, nu: float, clr: float) -> tuple[float, float, float]:
+    """``(phi, infeasibility, |r|)`` of the l1 merit ``phi = V + nu infeasibility``."""
+    V, infeas, res, _, _ = prob.merit_terms(z, clearance_m=clr)
+    return V + nu * infeas, infeas, res
+
+
+def _warm_sense(base: NDArray[np.int32], lam: FloatArray, n_eq_lo: int, n_eq_hi: int) -> NDArray[np.int32]:
+    """DAQP sense flags that start the next QP from the last active set (ACTIVE, LOWER bits)."""
+    sense = base.copy()
+    act = lam != 0.0
+    act[n_eq_lo:n_eq_hi] = False  # the goal rows are equalities already
+    sense[act] |= 1
+    sense[act & (lam < 0.0)] |= 2
+    return sense
+
+
+def _qp(
+    Hq: FloatArray, g: FloatArray, A: FloatArray, bu: FloatArray, bl: FloatArray, sense: NDArray[np.int32]
+) -> tuple[FloatArray, int, FloatArray]:
+    """One DAQP solve; ``(d, flag, lam)``."""
+    d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense)
+    return d, int(flag), np.asarray(info["lam"], dtype=float)
 
 
 def solve(
@@ -106,6 +124,7 @@ def solve(
     clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
     n_lin = prob.A_lin.shape[0]
     stall = 0
+    soft_seen = False
     best_res = math.inf
     status = "max_iter"
     it = 0
@@ -117,33 +136,35 @@ def solve(
     sense_soft[n + 3 + n_lin :] = 8  # clearance rows elastic too
     cached: tuple[FloatArray, float, float] | None = None
     last: tuple[FloatArray, float, float] | None = None
+    warm: NDArray[np.int32] | None = None
     for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
-        ch = prob.chain(z)
-        r, Jr = prob.goal_residual(z, ch)
-        V, g, H = prob.objective_value(z)
-        gap, Jg = prob.clearance(z, ch)
+        r, A, V, g, H, gap = prob.evaluate(z, mu if np.any(mu != 0.0) else None)
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
-        # Lagrangian curvature of the goal position rows
-        if np.any(mu != 0.0):
-            H = H + ch_hess(prob, ch, mu)
         Hq = _make_pd(H)
-        A = np.vstack((Jr, prob.A_lin, Jg))
-        bu = np.concatenate((prob.ub - z, -r, prob.b_lin - prob.A_lin @ z, np.full(2 * prob.k, _INF)))
+        lin_z = prob.A_lin @ z if n_lin else np.zeros(0)
+        bu = np.concatenate((prob.ub - z, -r, prob.b_lin - lin_z, np.full(2 * prob.k, _INF)))
         bl = np.concatenate((prob.lb - z, -r, lin_lo, clr - gap))
-        d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense)
+        flag = -10
+        if warm is not None:
+            # warm start from the last active set; a cold start decides only when the warm
+            # start itself failed (an infeasible QP is infeasible from any working set)
+            d, flag, lam = _qp(Hq, g, A, bu, bl, warm)
+        if flag < 0 and flag != _DAQP_INFEASIBLE:
+            d, flag, lam = _qp(Hq, g, A, bu, bl, sense)
         soft_violated = False
         if flag < 0:
             # the goal cannot be met by this step within the limits: elastic goal rows
-            d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense_soft)
+            d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
             soft_violated = True
             if flag < 0:
                 status = "infeasible"
                 break
-        lam = info["lam"]
+        Jr = A[:3]
         # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
         mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
+        warm = None if soft_violated else _warm_sense(sense, lam, n, n + 3)
         lam_abs = float(np.abs(lam[n:]).max()) if lam.size > n else 0.0
         if not soft_violated:
             nu = max(nu, 1.5 * lam_abs + 1.0)
@@ -154,10 +175,10 @@ def solve(
             infeas0 = cached[2]
             phi0 = cached[1] + nu * infeas0
         else:
-            phi0, infeas0, _ = _merit(prob, z, nu)
+            phi0, infeas0, _ = _merit(prob, z, nu, clr)
         pred = float(g @ d) - nu * infeas0
         zt = z + d
-        phi, inf_t, _ = _merit(prob, zt, nu)
+        phi, inf_t, _ = _merit(prob, zt, nu, clr)
         last = (zt, phi, inf_t)
         accepted = phi <= phi0 + 1e-4 * min(pred, 0.0)
         if soft_violated and not accepted:
@@ -165,10 +186,10 @@ def solve(
             # infeasibility; the merit's objective part is secondary there
             accepted = inf_t < infeas0
         if not accepted and not soft_violated:
-            r_t = prob.chain(zt).goal() - prob.goal
+            r_t = prob.goal_error_vector(zt)
             soc = -Jr.T @ np.linalg.solve(Jr @ Jr.T, r_t)
             zs = np.clip(zt + soc, prob.lb, prob.ub)
-            phis, inf_s, _ = _merit(prob, zs, nu)
+            phis, inf_s, _ = _merit(prob, zs, nu, clr)
             if phis <= phi0 + 1e-4 * min(pred, 0.0):
                 zt, accepted = zs, True
                 last = (zs, phis, inf_s)
@@ -176,7 +197,7 @@ def solve(
         while not accepted and alpha > (0.1 if soft_violated else 1e-3):
             alpha *= 0.5
             zt = z + alpha * d
-            phi, inf_t, _ = _merit(prob, zt, nu)
+            phi, inf_t, _ = _merit(prob, zt, nu, clr)
             last = (zt, phi, inf_t)
             accepted = phi <= phi0 + 1e-4 * alpha * min(pred, 0.0)
         step = float(np.abs(zt - z).max())
@@ -185,16 +206,18 @@ def solve(
         if accepted and last is not None and last[0] is zt and np.array_equal(z, zt):
             # (V, infeasibility) at the new point, reused as phi0 next iteration
             cached = (z, last[1] - nu * last[2], last[2])
-        # stall detection for an unreachable goal at this k
-        if soft_violated:
-            if res < 0.98 * best_res:
-                stall = 0
-            else:
-                stall += 1
-            if stall >= 4:
+        # stall detection for an unreachable goal at this k: a window of iterations with a
+        # QP that could not meet the goal rows and no 10 % gain on the best residual
+        if res < 0.9 * best_res:
+            best_res = res
+            stall = 0
+            soft_seen = soft_violated
+        else:
+            stall += 1
+            soft_seen = soft_seen or soft_violated
+            if soft_seen and stall >= STALL_ITERATIONS:
                 status = "infeasible"
                 break
-        best_res = min(best_res, res)
         if step < 1e-9 or (step < 1e-6 and res < goal_tol and abs(float(g @ d)) < 1e-7 * (1 + abs(V))):
             viol = prob.violations(z)
             if viol["goal"] < goal_tol and max(viol["clearance"], viol["linear"]) < 1e-9:
@@ -224,7 +247,7 @@ def solve(
         status=status,
         iterations=it,
         goal_error=viol["goal"],
-        objective=prob.objective_value(z)[0],
+        objective=prob.merit_terms(z, clearance_m=clr)[0],
         history=history,
     )
 
@@ -239,10 +262,7 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
     f = np.zeros(n)
     margin = 1e-9
     for _ in range(iters):
-        ch = prob.chain(z)
-        r, Jr = prob.goal_residual(z, ch)
-        gap, Jg = prob.clearance(z, ch)
-        A = np.vstack((Jr, prob.A_lin, Jg))
+        r, A, _, _, _, gap = prob.evaluate(z)
         bu = np.concatenate(
             (prob.ub - z, -r, prob.b_lin - prob.A_lin @ z - margin, np.full(2 * prob.k, _INF))
         )
@@ -256,11 +276,3 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
         if v["goal"] < 1e-10 and max(v["clearance"], v["linear"], v["bounds"]) <= 0.0:
             break
     return z
-
-
-def ch_hess(prob: Problem, ch: Chain, mu: FloatArray) -> FloatArray:
-    """Curvature ``mu . d2(x^k, y^k)/dz2`` of the goal position rows, shape (n, n)."""
-    H = np.zeros((prob.n, prob.n))
-    m = prob.n_p + prob.n_lam
-    H[:m, :m] = ch.goal_position_hessian(mu)
-    return H

@@ -1,0 +1,404 @@
+/*
+ * Compiled kernels of pivotgait's SQP hot path (optional; pure numpy fallback in problem.py).
+ *
+ * One call evaluates, at a decision vector z = (p, lam, delta) of one Problem:
+ *   - the chain (Eq. 1 composed over 2k swings, Eq. 3-4): footsteps F_0..F_{2k+1}, angles sigma_j;
+ *   - the goal residual r = (F_2k, sigma_2k) - goal and its Jacobian (3, n);
+ *   - the evaluation function V (Eq. 25, 27 and the adjustments), its gradient and Hessian,
+ *     plus the curvature mu . d2 F_2k / dz2 of the goal position rows;
+ *   - the separating-axis gap (toe headings pi/2 + theta0 + yaw_const + Ly z) of every (support, swing) pair of soles and its Jacobian (2k, n).
+ * A second call evaluates the l1 merit of the line search (no derivatives).
+ *
+ * Every formula mirrors a numpy function (model.Chain, energy.chain_energy, limits.sat_gap,
+ * problem.Problem.objective_value/clearance); tests/test_kernels.py compares them to 1e-12.
+ * Arrays are passed as C-contiguous float64 buffers; no numpy headers are needed to build.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+/* layout of the constant parameter vector (problem.py: Problem._kernel_params) */
+enum {
+    P_WB,      /* w_B [-] */
+    P_LS2,     /* length_scale_m^2 [m^2] */
+    P_WDELTA,  /* w_delta [1/rad^2] */
+    P_ENERGY,  /* 1.0 when the energy term is on */
+    P_ESCALE,  /* w_energy / (M g)^2 */
+    P_AA,      /* SwingIntegrals.aa */
+    P_BB,      /* SwingIntegrals.bb */
+    P_AB,      /* SwingIntegrals.ab */
+    P_ISCALE,  /* SwingIntegrals.scale */
+    P_ISTATIC, /* SwingIntegrals.static */
+    P_LD,      /* desired length [m] */
+    P_HALFLEN, /* half sole length [m] */
+    P_HALFWID, /* half sole width [m] */
+    P_EPS,     /* smoothing of |.| in the projected half extents */
+    P_X0, P_Y0, P_TH0, P_L10, /* start */
+    P_GX, P_GY, P_GTH,        /* goal (branch) */
+    P_COUNT
+};
+
+typedef struct {
+    int n2;       /* 2k pivots / lengths */
+    int n;        /* variables */
+    int nf;       /* footsteps 2k + 2 */
+    double *sig;  /* sigma_0 .. sigma_2k */
+    double *cs;   /* cos sigma_j */
+    double *sn;   /* sin sigma_j */
+    double *fx;   /* footsteps */
+    double *fy;
+    double *yaw;  /* toe headings of the footsteps */
+} Chain;
+
+static double sgn_of(int j) { return (j & 1) ? -1.0 : 1.0; }
+
+static int chain_alloc(Chain *c, int n2, int n) {
+    c->n2 = n2;
+    c->n = n;
+    c->nf = n2 + 2;
+    size_t total = (size_t)(3 * (n2 + 1) + 3 * (n2 + 2));
+    double *buf = (double *)malloc(total * sizeof(double));
+    if (!buf) return -1;
+    c->sig = buf;
+    c->cs = c->sig + (n2 + 1);
+    c->sn = c->cs + (n2 + 1);
+    c->fx = c->sn + (n2 + 1);
+    c->fy = c->fx + (n2 + 2);
+    c->yaw = c->fy + (n2 + 2);
+    return 0;
+}
+
+static void chain_free(Chain *c) { free(c->sig); }
+
+/* Eq. 1 composed: sigma_j = theta0 + sum_{i<=j} s_i p_i; F_{j+1} = F_j + s_j lam_j e(sigma_j) */
+static void chain_eval(Chain *c, const double *z, const double *prm, const double *Ly, const double *yc) {
+    int n2 = c->n2, n = c->n;
+    const double *p = z, *lam = z + n2;
+    c->sig[0] = prm[P_TH0];
+    for (int j = 1; j <= n2; j++) c->sig[j] = c->sig[j - 1] + sgn_of(j) * p[j - 1];
+    for (int j = 0; j <= n2; j++) {
+        c->cs[j] = cos(c->sig[j]);
+        c->sn[j] = sin(c->sig[j]);
+    }
+    c->fx[0] = prm[P_X0];
+    c->fy[0] = prm[P_Y0];
+    for (int j = 0; j <= n2; j++) {
+        double l = (j == 0) ? prm[P_L10] : lam[j - 1];
+        double s = sgn_of(j) * l;
+        c->fx[j + 1] = c->fx[j] + s * c->cs[j];
+        c->fy[j + 1] = c->fy[j] + s * c->sn[j];
+    }
+    for (int m = 0; m < c->nf; m++) {
+        const double *row = Ly + (size_t)m * n;
+        double acc = 0.0;
+        for (int i = 0; i < n; i++) acc += row[i] * z[i];
+        c->yaw[m] = M_PI / 2 + prm[P_TH0] + yc[m] + acc;
+    }
+}
+
+/* row += cx dFx_m/dz + cy dFy_m/dz  (pivots i < m move F_m by s_i R90 (F_m - F_i), lengths by s_j e_j) */
+static void add_foot_jac(double *row, const Chain *c, int m, double cx, double cy) {
+    int n2 = c->n2;
+    for (int i = 1; i < m; i++) {
+        double s = sgn_of(i);
+        double dx = c->fx[m] - c->fx[i], dy = c->fy[m] - c->fy[i];
+        row[i - 1] += s * (-cx * dy + cy * dx);
+        row[n2 + i - 1] += s * (cx * c->cs[i] + cy * c->sn[i]);
+    }
+}
+
+/* separating-axis gap of the pair (support q+1, swing q+2) and, if grad != NULL, its gradient
+ * w.r.t. (x_sup, y_sup, yaw_sup, x_sw, y_sw, yaw_sw) (limits.sat_gap) */
+static double sat_pair(const Chain *c, const double *prm, int q, double *grad) {
+    int a_i = q + 1, b_i = q + 2;
+    double a = prm[P_HALFLEN], b = prm[P_HALFWID], e = prm[P_EPS];
+    double dx = c->fx[b_i] - c->fx[a_i], dy = c->fy[b_i] - c->fy[a_i];
+    double ys = c->yaw[a_i], yw = c->yaw[b_i];
+    double delta = yw - ys;
+    double cd = cos(delta), sd = sin(delta);
+    double ac = sqrt(cd * cd + e * e), as_ = sqrt(sd * sd + e * e);
+    double dac = cd / ac, das = sd / as_;
+    double ext_t = a * ac + b * as_, dext_t = -a * dac * sd + b * das * cd;
+    double ext_n = a * as_ + b * ac, dext_n = a * das * cd - b * dac * sd;
+    double cP = cos(ys), sP = sin(ys), cQ = cos(yw), sQ = sin(yw);
+    /* axes: t_P, n_P, t_Q, n_Q and their derivatives w.r.t. their own yaw */
+    double ax[4][2] = {{cP, sP}, {-sP, cP}, {cQ, sQ}, {-sQ, cQ}};
+    double dax[4][2] = {{-sP, cP}, {-cP, -sP}, {-sQ, cQ}, {-cQ, -sQ}};
+    double own[4] = {a, b, a, b};
+    double ext[4] = {ext_t, ext_n, ext_t, ext_n};
+    double dext[4] = {dext_t, dext_n, dext_t, dext_n};
+    int best = 0;
+    double gbest = -INFINITY, sbest = 1.0, pbest = 0.0;
+    for (int t = 0; t < 4; t++) {
+        double proj = ax[t][0] * dx + ax[t][1] * dy;
+        double s = proj >= 0 ? 1.0 : -1.0;
+        double g = s * proj - own[t] - ext[t];
+        if (g > gbest) {
+            gbest = g;
+            best = t;
+            sbest = s;
+            pbest = proj;
+        }
+    }
+    (void)pbest;
+    if (grad) {
+        int t = best;
+        double s = sbest;
+        double gdx = s * ax[t][0], gdy = s * ax[t][1];
+        double dproj_dyaw = s * (dax[t][0] * dx + dax[t][1] * dy);
+        grad[0] = -gdx;
+        grad[1] = -gdy;
+        grad[3] = gdx;
+        grad[4] = gdy;
+        if (t < 2) {
+            grad[2] = dproj_dyaw + dext[t];
+            grad[5] = -dext[t];
+        } else {
+            grad[5] = dproj_dyaw - dext[t];
+            grad[2] = dext[t];
+        }
+    }
+    return gbest;
+}
+
+/* V without derivatives (Problem.objective_only) */
+static double objective_value(const double *z, const double *prm, const double *pd, int n2, int n) {
+    double ls2 = prm[P_LS2], ld = prm[P_LD];
+    double B = 0.0, L = 0.0, D = 0.0;
+    for (int i = 0; i < n2; i++) {
+        double d = z[i] - pd[i];
+        B += d * d;
+        double dl = z[n2 + i] - ld;
+        L += dl * dl;
+    }
+    for (int i = 2 * n2; i < n; i++) D += z[i] * z[i];
+    double V = prm[P_WB] * (B + L / ls2) + prm[P_WDELTA] * D;
+    if (prm[P_ENERGY] != 0.0) {
+        double aa = prm[P_AA], bb = prm[P_BB], ab = prm[P_AB];
+        double dyn = 0.0;
+        for (int i = 0; i < n2; i++) {
+            double la = 0.5 * ((i == 0) ? prm[P_L10] : z[n2 + i - 1]);
+            double lb = 0.5 * z[n2 + i];
+            dyn += la * la * aa + lb * lb * bb + 2.0 * la * lb * cos(z[i]) * ab;
+        }
+        /* A' - 2k static = scale * dyn */
+        V += prm[P_ESCALE] * prm[P_ISCALE] * dyn;
+    }
+    return V;
+}
+
+/* evaluate(z, prm, pd, Ly, mu, r, A, g, H, gap) -> V
+ *   A: (3 + n_lin + 2k, n) constraint matrix whose rows 0..2 (goal Jacobian) and the last 2k
+ *      (clearance Jacobian) are written; the linear rows in between are left untouched. */
+static PyObject *py_evaluate(PyObject *self, PyObject *args) {
+    (void)self;
+    int n2, n_lin, curv;
+    Py_buffer bz, bprm, bpd, bLy, byc, bmu, br, bA, bg, bH, bgap;
+    if (!PyArg_ParseTuple(args, "iiiy*y*y*y*y*y*w*w*w*w*w*", &n2, &n_lin, &curv, &bz, &bprm, &bpd, &bLy, &byc,
+                          &bmu, &br, &bA, &bg, &bH, &bgap))
+        return NULL;
+    PyObject *ret = NULL;
+    const double *z = (const double *)bz.buf, *prm = (const double *)bprm.buf, *pd = (const double *)bpd.buf;
+    const double *Ly = (const double *)bLy.buf, *mu = (const double *)bmu.buf, *yc = (const double *)byc.buf;
+    double *r = (double *)br.buf, *A = (double *)bA.buf, *g = (double *)bg.buf, *H = (double *)bH.buf;
+    double *gap = (double *)bgap.buf;
+    int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
+    int nrows = 3 + n_lin + n2;
+    if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
+        bpd.len < (Py_ssize_t)(n2 * sizeof(double)) || bLy.len < (Py_ssize_t)((size_t)(n2 + 2) * n * sizeof(double)) ||
+        byc.len < (Py_ssize_t)((n2 + 2) * sizeof(double)) || bmu.len < (Py_ssize_t)(2 * sizeof(double)) || br.len < (Py_ssize_t)(3 * sizeof(double)) ||
+        bA.len < (Py_ssize_t)((size_t)nrows * n * sizeof(double)) || bg.len < (Py_ssize_t)(n * sizeof(double)) ||
+        bH.len < (Py_ssize_t)((size_t)n * n * sizeof(double)) || bgap.len < (Py_ssize_t)(n2 * sizeof(double))) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.evaluate: buffer sizes do not match k and n");
+        goto done;
+    }
+    Chain c;
+    if (chain_alloc(&c, n2, n) != 0) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    chain_eval(&c, z, prm, Ly, yc);
+    /* goal residual and Jacobian */
+    r[0] = c.fx[n2] - prm[P_GX];
+    r[1] = c.fy[n2] - prm[P_GY];
+    r[2] = c.sig[n2] - prm[P_GTH];
+    memset(A, 0, 3 * (size_t)n * sizeof(double));
+    add_foot_jac(A, &c, n2, 1.0, 0.0);
+    add_foot_jac(A + n, &c, n2, 0.0, 1.0);
+    for (int i = 1; i <= n2; i++) A[2 * n + i - 1] = sgn_of(i);
+    /* objective: V, gradient, Hessian */
+    double ls2 = prm[P_LS2], ld = prm[P_LD], wB = prm[P_WB], wD = prm[P_WDELTA];
+    memset(H, 0, (size_t)n * n * sizeof(double));
+    double B = 0.0, L = 0.0, D = 0.0;
+    for (int i = 0; i < n2; i++) {
+        double d = z[i] - pd[i];
+        B += d * d;
+        g[i] = 2.0 * wB * d;
+        H[(size_t)i * n + i] = 2.0 * wB;
+        double dl = z[n2 + i] - ld;
+        L += dl * dl;
+        g[n2 + i] = 2.0 * wB * dl / ls2;
+        H[(size_t)(n2 + i) * n + n2 + i] = 2.0 * wB / ls2;
+    }
+    for (int i = 2 * n2; i < n; i++) {
+        D += z[i] * z[i];
+        g[i] = 2.0 * wD * z[i];
+        H[(size_t)i * n + i] = 2.0 * wD;
+    }
+    double V = wB * (B + L / ls2) + wD * D;
+    if (prm[P_ENERGY] != 0.0) {
+        double aa = prm[P_AA], bb = prm[P_BB], ab = prm[P_AB];
+        double sc = prm[P_ISCALE], es = prm[P_ESCALE];
+        double dyn = 0.0;
+        for (int i = 0; i < n2; i++) {
+            double la = 0.5 * ((i == 0) ? prm[P_L10] : z[n2 + i - 1]);
+            double lb = 0.5 * z[n2 + i];
+            double cu = cos(z[i]), su = sin(z[i]);
+            dyn += la * la * aa + lb * lb * bb + 2.0 * la * lb * cu * ab;
+            double f = es * sc;
+            double g0 = f * (2 * la * aa + 2 * lb * cu * ab);
+            double g1 = f * (2 * lb * bb + 2 * la * cu * ab);
+            double g2 = f * (-2 * la * lb * su * ab);
+            double h00 = f * 2 * aa, h11 = f * 2 * bb, h01 = f * 2 * cu * ab;
+            double h02 = f * (-2 * lb * su * ab), h12 = f * (-2 * la * su * ab);
+            double h22 = f * (-2 * la * lb * cu * ab);
+            int iu = i, io = n2 + i, ii = n2 + i - 1;
+            g[iu] += g2;
+            g[io] += 0.5 * g1;
+            H[(size_t)iu * n + iu] += h22;
+            H[(size_t)io * n + io] += 0.25 * h11;
+            H[(size_t)iu * n + io] += 0.5 * h12;
+            H[(size_t)io * n + iu] += 0.5 * h12;
+            if (i >= 1) {
+                g[ii] += 0.5 * g0;
+                H[(size_t)ii * n + ii] += 0.25 * h00;
+                H[(size_t)iu * n + ii] += 0.5 * h02;
+                H[(size_t)ii * n + iu] += 0.5 * h02;
+                H[(size_t)ii * n + io] += 0.25 * h01;
+                H[(size_t)io * n + ii] += 0.25 * h01;
+            }
+        }
+        V += es * sc * dyn;
+    }
+    /* curvature of the goal position rows, mu . d2 F_2k / d(p, lam)^2 */
+    if (curv && (mu[0] != 0.0 || mu[1] != 0.0)) {
+        int m = n2;
+        for (int i = 1; i < m; i++) {
+            double si = sgn_of(i);
+            for (int j = 1; j < m; j++) {
+                int mx = i > j ? i : j;
+                double rx = c.fx[m] - c.fx[mx], ry = c.fy[m] - c.fy[mx];
+                H[(size_t)(i - 1) * n + (j - 1)] += -si * sgn_of(j) * (rx * mu[0] + ry * mu[1]);
+            }
+            for (int j = i; j < m; j++) {
+                double sj = sgn_of(j);
+                double cross = sj * (-c.sn[j] * mu[0] + c.cs[j] * mu[1]);
+                double v = si * cross;
+                H[(size_t)(i - 1) * n + n2 + j - 1] += v;
+                H[(size_t)(n2 + j - 1) * n + i - 1] += v;
+            }
+        }
+    }
+    /* clearance rows */
+    double *J = A + (size_t)(3 + n_lin) * n;
+    memset(J, 0, (size_t)n2 * n * sizeof(double));
+    for (int q = 0; q < n2; q++) {
+        double gr[6];
+        gap[q] = sat_pair(&c, prm, q, gr);
+        double *row = J + (size_t)q * n;
+        add_foot_jac(row, &c, q + 1, gr[0], gr[1]);
+        add_foot_jac(row, &c, q + 2, gr[3], gr[4]);
+        const double *ya = Ly + (size_t)(q + 1) * n, *yb = Ly + (size_t)(q + 2) * n;
+        for (int i = 0; i < n; i++) row[i] += gr[2] * ya[i] + gr[5] * yb[i];
+    }
+    chain_free(&c);
+    ret = PyFloat_FromDouble(V);
+done:
+    PyBuffer_Release(&bz);
+    PyBuffer_Release(&bprm);
+    PyBuffer_Release(&bpd);
+    PyBuffer_Release(&bLy);
+    PyBuffer_Release(&byc);
+    PyBuffer_Release(&bmu);
+    PyBuffer_Release(&br);
+    PyBuffer_Release(&bA);
+    PyBuffer_Release(&bg);
+    PyBuffer_Release(&bH);
+    PyBuffer_Release(&bgap);
+    return ret;
+}
+
+/* merit(z, prm, pd, Ly, Alin, blin, clr) -> (V, infeasibility, |r|, min gap, max linear violation) */
+static PyObject *py_merit(PyObject *self, PyObject *args) {
+    (void)self;
+    int n2;
+    double clr;
+    Py_buffer bz, bprm, bpd, bLy, byc, bA, bb;
+    if (!PyArg_ParseTuple(args, "iy*y*y*y*y*y*y*d", &n2, &bz, &bprm, &bpd, &bLy, &byc, &bA, &bb, &clr))
+        return NULL;
+    PyObject *ret = NULL;
+    const double *z = (const double *)bz.buf, *prm = (const double *)bprm.buf, *pd = (const double *)bpd.buf;
+    const double *Ly = (const double *)bLy.buf, *Al = (const double *)bA.buf, *bl = (const double *)bb.buf;
+    const double *yc = (const double *)byc.buf;
+    int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
+    int n_lin = (int)(bb.len / (Py_ssize_t)sizeof(double));
+    if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
+        bpd.len < (Py_ssize_t)(n2 * sizeof(double)) || bLy.len < (Py_ssize_t)((size_t)(n2 + 2) * n * sizeof(double)) ||
+        byc.len < (Py_ssize_t)((n2 + 2) * sizeof(double)) || bA.len < (Py_ssize_t)((size_t)n_lin * n * sizeof(double))) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.merit: buffer sizes do not match k and n");
+        goto done;
+    }
+    Chain c;
+    if (chain_alloc(&c, n2, n) != 0) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    chain_eval(&c, z, prm, Ly, yc);
+    double r0 = c.fx[n2] - prm[P_GX], r1 = c.fy[n2] - prm[P_GY], r2 = c.sig[n2] - prm[P_GTH];
+    double infeas = fabs(r0) + fabs(r1) + fabs(r2);
+    double gmin = INFINITY;
+    for (int q = 0; q < n2; q++) {
+        double gq = sat_pair(&c, prm, q, NULL);
+        if (gq < gmin) gmin = gq;
+        if (clr - gq > 0) infeas += clr - gq;
+    }
+    double lmax = -INFINITY;
+    for (int i = 0; i < n_lin; i++) {
+        const double *row = Al + (size_t)i * n;
+        double v = -bl[i];
+        for (int j = 0; j < n; j++) v += row[j] * z[j];
+        if (v > lmax) lmax = v;
+        if (v > 0) infeas += v;
+    }
+    double V = objective_value(z, prm, pd, n2, n);
+    chain_free(&c);
+    ret = Py_BuildValue("(ddddd)", V, infeas, sqrt(r0 * r0 + r1 * r1 + r2 * r2), gmin, lmax);
+done:
+    PyBuffer_Release(&bz);
+    PyBuffer_Release(&bprm);
+    PyBuffer_Release(&bpd);
+    PyBuffer_Release(&bLy);
+    PyBuffer_Release(&byc);
+    PyBuffer_Release(&bA);
+    PyBuffer_Release(&bb);
+    return ret;
+}
+
+static PyMethodDef methods[] = {
+    {"evaluate", py_evaluate, METH_VARARGS,
+     "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap) -> V"},
+    {"merit", py_merit, METH_VARARGS,
+     "merit(n2, z, params, p_desired, Ly, yaw_const, A_lin, b_lin, clearance) -> (V, infeas, |r|, min gap, max lin)"},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels",
+                                    "Compiled kernels of pivotgait's SQP hot path.", -1, methods,
+                                    NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }

@@ -1,0 +1,110 @@
+"""The compiled hot path (``pivotgait._kernels``) against the numpy reference implementation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pivotgait import problem as problem_mod
+from pivotgait.guess import initial_guess
+from pivotgait.problem import Objective, Problem
+from pivotgait.robot import HRP2
+
+needs_kernels = pytest.mark.skipif(problem_mod._kernels is None, reason="pivotgait._kernels not built")
+
+
+def _pair(prob: Problem, z: np.ndarray, mu: np.ndarray | None):
+    prob.compiled = True
+    fast = prob.evaluate(z, mu), prob.merit_terms(z, clearance_m=0.0101)
+    prob.compiled = False
+    ref = prob.evaluate(z, mu), prob.merit_terms(z, clearance_m=0.0101)
+    prob.compiled = problem_mod._kernels is not None
+    return fast, ref
+
+
+@needs_kernels
+@settings(max_examples=150, deadline=None)
+@given(
+    k=st.integers(1, 9),
+    gx=st.floats(-3, 3),
+    gy=st.floats(-3, 3),
+    gth=st.floats(-3.5, 3.5),
+    stance=st.sampled_from(["parallel", "free"]),
+    turn=st.sampled_from([None, "cw", "ccw"]),
+    energy=st.booleans(),
+    use_mu=st.booleans(),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_compiled_matches_numpy(k, gx, gy, gth, stance, turn, energy, use_mu, seed):
+    rng = np.random.default_rng(seed)
+    prob = Problem(
+        robot=HRP2,
+        start=np.array([0.1, -0.2, 0.3, 0.19, 0.2]),
+        goal=np.array([gx, gy, gth]),
+        k=k,
+        final_stance=stance,
+        turn=turn,
+        energy=energy,
+        objective=Objective(w_energy=50.0, u_desired_rad=0.05),
+    )
+    z = initial_guess(prob) + rng.normal(0.0, 0.05, prob.n)
+    mu = rng.normal(size=2) if use_mu else None
+    (ev_f, me_f), (ev_r, me_r) = _pair(prob, z, mu)
+    for name, a, b in zip(("r", "A", "V", "g", "H", "gap"), ev_f, ev_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11, err_msg=name)
+    np.testing.assert_allclose(me_f, me_r, rtol=1e-11, atol=1e-12)
+
+
+@needs_kernels
+def test_compiled_matches_numpy_with_yawed_start_feet():
+    """The replanning problem (start feet not parallel: constant yaw offsets)."""
+    from pivotgait.replan import StanceProblem
+
+    prob = StanceProblem(
+        yaw_offsets_rad=(0.2, -0.15),
+        robot=HRP2,
+        start=np.array([0.3, 0.1, -0.4, 0.2, 0.21]),
+        goal=np.array([1.2, 0.9, 0.3]),
+        k=5,
+    )
+    assert np.any(prob.yaw_const != 0.0)
+    z = initial_guess(prob) + np.random.default_rng(2).normal(0.0, 0.05, prob.n)
+    (ev_f, me_f), (ev_r, me_r) = _pair(prob, z, np.array([0.3, -0.2]))
+    for name, a, b in zip(("r", "A", "V", "g", "H", "gap"), ev_f, ev_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11, err_msg=name)
+    np.testing.assert_allclose(me_f, me_r, rtol=1e-11, atol=1e-12)
+
+
+@needs_kernels
+def test_compiled_gradients_match_finite_differences():
+    """Independent of the numpy path: g and J from the kernel against central differences."""
+    prob = Problem(robot=HRP2, start=np.array([0, 0, 0, 0.19, 0.19]), goal=np.array([1.0, 0.5, 0.4]), k=4)
+    rng = np.random.default_rng(3)
+    z = initial_guess(prob) + rng.normal(0.0, 0.03, prob.n)
+    _, A, _, g, H, _ = prob.evaluate(z)
+    n_lin = prob.A_lin.shape[0]
+    h = 1e-6
+    for i in range(prob.n):
+        e = np.zeros(prob.n)
+        e[i] = h
+        rp, _, Vp, gp, _, gapp = prob.evaluate(z + e)
+        rm, _, Vm, gm, _, gapm = prob.evaluate(z - e)
+        assert abs((Vp - Vm) / (2 * h) - g[i]) < 1e-5 * (1 + abs(g[i]))
+        np.testing.assert_allclose((gp - gm) / (2 * h), H[:, i], rtol=1e-5, atol=1e-4)
+        np.testing.assert_allclose((rp - rm) / (2 * h), A[:3, i], atol=1e-7)
+        fd_gap = (gapp - gapm) / (2 * h)
+        # the gap is a max of smooth pieces: compare where the active piece did not switch
+        smooth = np.abs(fd_gap - A[3 + n_lin :, i]) < 1e-3
+        assert smooth.mean() > 0.9
+        np.testing.assert_allclose(fd_gap[smooth], A[3 + n_lin :, i][smooth], atol=1e-7)
+
+
+def test_bad_buffers_raise():
+    if problem_mod._kernels is None:
+        pytest.skip("pivotgait._kernels not built")
+    k = problem_mod._kernels
+    z = np.zeros(4)
+    with pytest.raises(ValueError, match="buffer sizes"):
+        k.merit(4, z, np.zeros(30), np.zeros(8), np.zeros(4), np.zeros(10), np.zeros(4), np.zeros(1), 0.01)
