@@ -41,6 +41,7 @@ enum {
     P_EPS,     /* smoothing of |.| in the projected half extents */
     P_X0, P_Y0, P_TH0, P_L10, /* start */
     P_GX, P_GY, P_GTH,        /* goal (branch) */
+    P_HYST,    /* separating axis hysteresis [m] */
     P_COUNT
 };
 
@@ -114,8 +115,10 @@ static void add_foot_jac(double *row, const Chain *c, int m, double cx, double c
 }
 
 /* separating-axis gap of the pair (support q+1, swing q+2) and, if grad != NULL, its gradient
- * w.r.t. (x_sup, y_sup, yaw_sup, x_sw, y_sw, yaw_sw) (limits.sat_gap) */
-static double sat_pair(const Chain *c, const double *prm, int q, double *grad) {
+ * w.r.t. (x_sup, y_sup, yaw_sup, x_sw, y_sw, yaw_sw) (limits.sat_gap). With axis != NULL the
+ * axis *axis of the last iteration is kept while its gap is within P_HYST of the largest one
+ * (any one axis proves the clearance); *axis receives the axis used. */
+static double sat_pair(const Chain *c, const double *prm, int q, double *grad, int *axis) {
     int a_i = q + 1, b_i = q + 2;
     double a = prm[P_HALFLEN], b = prm[P_HALFWID], e = prm[P_EPS];
     double dx = c->fx[b_i] - c->fx[a_i], dy = c->fy[b_i] - c->fy[a_i];
@@ -134,19 +137,24 @@ static double sat_pair(const Chain *c, const double *prm, int q, double *grad) {
     double ext[4] = {ext_t, ext_n, ext_t, ext_n};
     double dext[4] = {dext_t, dext_n, dext_t, dext_n};
     int best = 0;
-    double gbest = -INFINITY, sbest = 1.0, pbest = 0.0;
+    double gall[4], sall[4];
+    double gbest = -INFINITY;
     for (int t = 0; t < 4; t++) {
         double proj = ax[t][0] * dx + ax[t][1] * dy;
-        double s = proj >= 0 ? 1.0 : -1.0;
-        double g = s * proj - own[t] - ext[t];
-        if (g > gbest) {
-            gbest = g;
+        sall[t] = proj >= 0 ? 1.0 : -1.0;
+        gall[t] = sall[t] * proj - own[t] - ext[t];
+        if (gall[t] > gbest) {
+            gbest = gall[t];
             best = t;
-            sbest = s;
-            pbest = proj;
         }
     }
-    (void)pbest;
+    if (axis) {
+        int keep = *axis;
+        if (keep >= 0 && keep < 4 && keep != best && gall[keep] >= gbest - prm[P_HYST]) best = keep;
+        *axis = best;
+        gbest = gall[best];
+    }
+    double sbest = sall[best];
     if (grad) {
         int t = best;
         double s = sbest;
@@ -199,15 +207,16 @@ static double objective_value(const double *z, const double *prm, const double *
 static PyObject *py_evaluate(PyObject *self, PyObject *args) {
     (void)self;
     int n2, n_lin, curv;
-    Py_buffer bz, bprm, bpd, bLy, byc, bmu, br, bA, bg, bH, bgap;
-    if (!PyArg_ParseTuple(args, "iiiy*y*y*y*y*y*w*w*w*w*w*", &n2, &n_lin, &curv, &bz, &bprm, &bpd, &bLy, &byc,
-                          &bmu, &br, &bA, &bg, &bH, &bgap))
+    Py_buffer bz, bprm, bpd, bLy, byc, bmu, br, bA, bg, bH, bgap, bax;
+    if (!PyArg_ParseTuple(args, "iiiy*y*y*y*y*y*w*w*w*w*w*w*", &n2, &n_lin, &curv, &bz, &bprm, &bpd, &bLy,
+                          &byc, &bmu, &br, &bA, &bg, &bH, &bgap, &bax))
         return NULL;
     PyObject *ret = NULL;
     const double *z = (const double *)bz.buf, *prm = (const double *)bprm.buf, *pd = (const double *)bpd.buf;
     const double *Ly = (const double *)bLy.buf, *mu = (const double *)bmu.buf, *yc = (const double *)byc.buf;
     double *r = (double *)br.buf, *A = (double *)bA.buf, *g = (double *)bg.buf, *H = (double *)bH.buf;
     double *gap = (double *)bgap.buf;
+    int *axis = (bax.len >= (Py_ssize_t)(n2 * sizeof(int))) ? (int *)bax.buf : NULL;
     int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
     int nrows = 3 + n_lin + n2;
     if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
@@ -310,7 +319,7 @@ static PyObject *py_evaluate(PyObject *self, PyObject *args) {
     memset(J, 0, (size_t)n2 * n * sizeof(double));
     for (int q = 0; q < n2; q++) {
         double gr[6];
-        gap[q] = sat_pair(&c, prm, q, gr);
+        gap[q] = sat_pair(&c, prm, q, gr, axis ? axis + q : NULL);
         double *row = J + (size_t)q * n;
         add_foot_jac(row, &c, q + 1, gr[0], gr[1]);
         add_foot_jac(row, &c, q + 2, gr[3], gr[4]);
@@ -331,6 +340,7 @@ done:
     PyBuffer_Release(&bg);
     PyBuffer_Release(&bH);
     PyBuffer_Release(&bgap);
+    PyBuffer_Release(&bax);
     return ret;
 }
 
@@ -364,7 +374,7 @@ static PyObject *py_merit(PyObject *self, PyObject *args) {
     double infeas = fabs(r0) + fabs(r1) + fabs(r2);
     double gmin = INFINITY;
     for (int q = 0; q < n2; q++) {
-        double gq = sat_pair(&c, prm, q, NULL);
+        double gq = sat_pair(&c, prm, q, NULL, NULL);
         if (gq < gmin) gmin = gq;
         if (clr - gq > 0) infeas += clr - gq;
     }
@@ -392,7 +402,7 @@ done:
 
 static PyMethodDef methods[] = {
     {"evaluate", py_evaluate, METH_VARARGS,
-     "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap) -> V"},
+     "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap, axis) -> V"},
     {"merit", py_merit, METH_VARARGS,
      "merit(n2, z, params, p_desired, Ly, yaw_const, A_lin, b_lin, clearance) -> (V, infeas, |r|, min gap, max lin)"},
     {NULL, NULL, 0, NULL}};

@@ -4,9 +4,20 @@ The stance (the midpoint of the segment and its angle) is interpolated from the
 start to the goal; footstep ``m`` of stance ``t = m // 2`` is put at
 ``centre(t/k) -+ l/2 (cos sigma, sin sigma)`` (left -, right +). The chain
 variables follow from the footsteps by geometry and are clipped into the
-bounds. Two shapes are offered: ``"line"`` interpolates the heading linearly
+bounds. Three shapes are offered: ``"line"`` interpolates the heading linearly
 along the straight line; ``"turn"`` turns toward the goal first, walks, and
-turns to the final heading (the way a person walks to a far goal).
+turns to the final heading (the way a person walks to a far goal);
+``"stride"`` is ``"turn"`` with a walk the chain can actually make in that
+many SoW (long strides, see :func:`_stride`).
+
+Why ``"stride"``: with the stance feet ``l_d`` apart and square to the walking
+direction, a stance-to-stance advance ``s`` needs swings of ``sqrt(s^2 +
+l_d^2)``, more than ``l_max`` once ``s > 0.14 m`` for HRP-2, so at the fewest
+SoW the clipped ``"line"`` and ``"turn"`` guesses fall far short of the goal
+and the SQP starts with long Newton jumps. A straight walk with pivots ``u``
+and lengths ``L`` advances ``2 L sin(u/2)`` per SoW at ``u/2`` from the
+facing direction (toward the swing side), so ``"stride"`` picks ``u`` from the
+distance and tilts the walking heading by ``u/2``: its swings are ``L`` long.
 """
 
 from __future__ import annotations
@@ -21,14 +32,32 @@ from .problem import Problem
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["initial_guess"]
+__all__ = ["initial_guess", "stance_length", "stance_path"]
+
+
+def stance_length(prob: Problem, shape: str) -> float:
+    """Distance between the two feet of every guessed stance [m]: ``l_d``, longer for ``"stride"``."""
+    if shape == "stride":
+        return 0.5 * (prob.l_desired + prob.robot.l_max_m)
+    return prob.l_desired
+
+
+def _stride(prob: Problem, walk_sow: float, distance_m: float, length_m: float) -> float:
+    """Pivot ``u`` of a straight walk of ``walk_sow`` SoW over ``distance_m`` with lengths ``length_m`` [rad].
+
+    Each SoW of a walk with pivots ``uA = uB = u`` moves the stance by the chord
+    ``2 L sin(u/2)``; ``u`` is capped by the pivot bound.
+    """
+    chord = distance_m / max(walk_sow, 1e-9)
+    u = 2.0 * math.asin(min(1.0, chord / (2.0 * length_m)))
+    return min(u, prob.robot.pivot_max_rad)
 
 
 def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, FloatArray]:
     k = prob.k
     x0, y0, th0, l10, _ = prob.start
     xd, yd, thd = prob.goal
-    l_goal = prob.l_desired
+    l_goal = stance_length(prob, shape)
     c0 = np.array([x0, y0]) + 0.5 * l10 * np.array([math.cos(th0), math.sin(th0)])
     cd = np.array([xd, yd]) + 0.5 * l_goal * np.array([math.cos(thd), math.sin(thd)])
     s = np.linspace(0.0, 1.0, k + 1)
@@ -39,14 +68,21 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
     # "turn": face the goal direction (segment angle = bearing - pi/2), walk, turn back
     dvec = cd - c0
     bearing = math.atan2(dvec[1], dvec[0])
-    mid = bearing - math.pi / 2 + (math.pi if backward else 0.0)
+    t1 = max(1, round(k * 0.3))
+    t2 = max(t1 + 1, k - max(1, round(k * 0.3)))
+    tilt = 0.0
+    if shape == "stride":
+        # walk as long as possible, turn to the final heading in the last SoW; the walk
+        # of pivot u heads u/2 off the facing direction (backward: the other way)
+        t2 = max(t1 + 1, k - 1)
+        walk_sow = (t2 + (k - t2) / 2) - t1 / 2
+        tilt = 0.5 * _stride(prob, walk_sow, float(np.linalg.norm(dvec)), l_goal)
+    mid = bearing - math.pi / 2 + (math.pi - tilt if backward else tilt)
     mid = th0 + wrap_angle(mid - th0)
     if prob.turn == "cw" and mid > th0:
         mid -= 2 * math.pi
     if prob.turn == "ccw" and mid < th0:
         mid += 2 * math.pi
-    t1 = max(1, round(k * 0.3))
-    t2 = max(t1 + 1, k - max(1, round(k * 0.3)))
     sig = np.empty(k + 1)
     centres = np.empty((k + 1, 2))
     for t in range(k + 1):
@@ -91,8 +127,8 @@ def initial_guess(
 
     Args:
         prob: the problem (its ``goal[2]`` sets the heading branch).
-        shape: ``"line"``, ``"turn"`` or ``"path"`` (resample ``path``).
-        backward: for ``"turn"``: face away from the goal and walk backwards.
+        shape: ``"line"``, ``"turn"``, ``"stride"`` or ``"path"`` (resample ``path``).
+        backward: for ``"turn"`` and ``"stride"``: face away from the goal and walk backwards.
         path: stance centres and angles of an earlier attempt (:func:`stance_path`),
             for ``shape="path"``: the warm start of k + 1 from the closest try at k.
     """
@@ -102,7 +138,7 @@ def initial_guess(
     else:
         centres, sig = _stances(prob, shape, backward)
     x0, y0, th0, l10, _ = prob.start
-    l_mid = prob.l_desired
+    l_mid = stance_length(prob, shape)
     feet = np.empty((2 * k + 2, 2))
     feet[0] = (x0, y0)
     feet[1] = (x0 + l10 * math.cos(th0), y0 + l10 * math.sin(th0))

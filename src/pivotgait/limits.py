@@ -48,6 +48,8 @@ def sat_gap(
     *,
     half_length_m: float,
     half_width_m: float,
+    axis: NDArray[np.int32] | None = None,
+    hysteresis_m: float = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """Separating-axis gap between pairs of sole rectangles, with its gradient.
 
@@ -58,9 +60,15 @@ def sat_gap(
         yaw_sw: swing toe headings, shape (n,) [rad].
         half_length_m: half sole length [m].
         half_width_m: half sole width [m].
+        axis: optional memory of the separating axis per pair (0..3; -1 = none),
+            updated in place: an axis is kept while its gap is within
+            ``hysteresis_m`` of the largest one. Any one axis proves the clearance,
+            and keeping it stops an SQP from zigzagging between two nearly equal
+            axes (their linearisations differ).
+        hysteresis_m: see ``axis`` [m].
 
     Returns:
-        ``gap`` (n,) [m] and its gradient (n, 6) w.r.t.
+        ``gap`` (n,) [m] (of the axis used) and its gradient (n, 6) w.r.t.
         ``(c_sup_x, c_sup_y, yaw_sup, c_sw_x, c_sw_y, yaw_sw)``.
     """
     a, b = half_length_m, half_width_m
@@ -105,6 +113,13 @@ def sat_gap(
             grads[k, :, 2] = dext
     best = np.argmax(gaps, axis=0)
     cols = np.arange(n)
+    if axis is not None:
+        keep = axis.astype(int)
+        ok = (keep >= 0) & (keep < 4)
+        kk = np.where(ok, keep, 0)
+        stay = ok & (gaps[kk, cols] >= gaps[best, cols] - hysteresis_m)
+        best = np.where(stay, kk, best)
+        axis[:] = best
     return gaps[best, cols], grads[best, cols]
 
 

@@ -128,22 +128,52 @@ def _solve_k(
     record: bool,
     path: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[Solution | None, list[Solution]]:
+    """Solve one k from the initial guesses in turn; stop at the first success.
+
+    The SQP also tries the long-stride guesses (:mod:`pivotgait.guess`,
+    ``"stride"``), and continues once from the end of a solve that ran out of
+    iterations with every limit already (nearly) met: at the fewest SoW the
+    clearance tail of such a solve is slow, and a fresh start finishes it.
+
+    Returns:
+        ``(the successful solution or None, every solution tried)``.
+    """
     tried: list[Solution] = []
     guesses = [("line", False), ("turn", False), ("turn", True)]
-    if path is not None and method == "sqp":
-        guesses.insert(0, ("path", False))
+    if method == "sqp":
+        if path is not None:
+            guesses.insert(0, ("path", False))
+        if prob.k >= 3:
+            guesses += [("stride", False), ("stride", True)]
     for shape, backward in guesses:
+        if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
+            break  # far from the goal with every rough guess: this k is out of reach
         z0 = initial_guess(prob, shape=shape, backward=backward, path=path)
         if method == "paper":
             sol = paper_solver.solve(prob, z0, record=record)
         else:
             sol = sqp_solver.solve(prob, z0, record=record)
+            if not sol.success and sol.status == "max_iter" and _nearly_feasible(prob, sol.z):
+                tried.append(sol)
+                sol = sqp_solver.solve(prob, sol.z, record=record)
         tried.append(sol)
         if sol.success:
             return sol, tried
         if method == "paper" and shape == "turn":
             break  # two rough trajectories, then Fig. 4 adds a step
     return None, tried
+
+
+_STRIDE_GATE = 0.1
+"""The long-stride guesses are tried only when another guess came this close to the goal [m, rad]."""
+
+_NEAR_TOL = 1e-4
+"""A solve that stops at the iteration cap within this of every limit is continued [m, rad]."""
+
+
+def _nearly_feasible(prob: Problem, z: FloatArray) -> bool:
+    viol = prob.violations(z)
+    return max(viol["goal"], viol["clearance"], viol["linear"], viol["bounds"]) < _NEAR_TOL
 
 
 def plan(

@@ -45,6 +45,9 @@ FinalStance = Literal["parallel", "free"]
 __all__ = ["Objective", "Problem", "Solution"]
 
 _NO_MU = np.zeros(2)
+_NO_AXIS = np.zeros(0, dtype=np.int32)
+AXIS_HYSTERESIS_M = 1e-3
+"""An SQP keeps a pair's separating axis while its gap is within this of the largest [m]."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -252,6 +255,7 @@ class Problem:
                 _EPS_ABS,
                 *self.start[:4],
                 *self.goal[:3],
+                AXIS_HYSTERESIS_M,
             ]
         )
         self._Ly_c = np.ascontiguousarray(self.Ly)
@@ -265,7 +269,7 @@ class Problem:
         self.compiled = _kernels is not None
 
     def evaluate(
-        self, z: FloatArray, mu: FloatArray | None = None
+        self, z: FloatArray, mu: FloatArray | None = None, axis: NDArray[np.int32] | None = None
     ) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, FloatArray]:
         """Everything one SQP iteration needs at ``z``, in one pass.
 
@@ -293,12 +297,13 @@ class Problem:
             V = _kernels.evaluate(
                 2 * self.k, self._A_lin_c.shape[0], 1 if mu is not None else 0,
                 z, self._prm, self._pd_c, self._Ly_c, self._yc_c, m, r, A, g, H, gap,
+                _NO_AXIS if axis is None else axis,
             )  # fmt: skip
             return r, A, V, g, H, gap
         ch = self.chain(z)
         r, Jr = self.goal_residual(z, ch)
         V, g, H = self.objective_value(z)
-        gap, Jg = self.clearance(z, ch)
+        gap, Jg = self.clearance(z, ch, axis=axis)
         if mu is not None and np.any(mu != 0.0):
             m2 = self.n_p + self.n_lam
             H = H.copy()
@@ -404,11 +409,18 @@ class Problem:
 
     def goal_error_vector(self, z: FloatArray) -> FloatArray:
         """``(x^k - x_d, y^k - y_d, theta^k - theta_d)`` alone [m, m, rad]."""
+        if _kernels is not None and self.compiled:
+            return self.evaluate(z)[0]
         return self.chain(np.asarray(z, dtype=float)).goal() - self.goal
 
     # -- clearance ------------------------------------------------------------------
-    def clearance(self, z: FloatArray, chain: Chain | None = None) -> tuple[FloatArray, FloatArray]:
-        """Separating-axis gap of every (support, swing) pair [m], shape (2k,), and Jacobian (2k, n)."""
+    def clearance(
+        self, z: FloatArray, chain: Chain | None = None, axis: NDArray[np.int32] | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Separating-axis gap of every (support, swing) pair [m], shape (2k,), and Jacobian (2k, n).
+
+        ``axis``: separating axis memory, see :func:`pivotgait.limits.sat_gap`.
+        """
         ch = chain or self.chain(z)
         yaw = self.yaws(z)
         F = ch.feet
@@ -420,6 +432,8 @@ class Problem:
             yaw[2:],
             half_length_m=r.sole_length_m / 2,
             half_width_m=r.sole_width_m / 2,
+            axis=axis,
+            hysteresis_m=AXIS_HYSTERESIS_M,
         )
         # d feet / d z
         dF = np.zeros((self.n_feet, 2, self.n))

@@ -99,6 +99,7 @@ def solve(
     max_iter: int = 60,
     goal_tol: float = 1e-9,
     accept_tol: float = 1e-6,
+    opt_tol: float = 1e-5,
     record: bool = False,
 ) -> Solution:
     """Solve one :class:`Problem` from the initial guess ``z0``.
@@ -111,6 +112,8 @@ def solve(
         accept_tol: largest goal residual accepted when the iteration stops early
             (iteration cap) with every limit met [m, rad]; far below the paper's
             allowable error of 0.0005.
+        opt_tol: the iteration ends when a feasible step's predicted change of V is below
+            ``opt_tol (1 + |V|)`` (relative optimality of V).
         record: keep ``(B, A')`` per iteration in ``Solution.history``.
     """
     prob = problem
@@ -137,8 +140,10 @@ def solve(
     cached: tuple[FloatArray, float, float] | None = None
     last: tuple[FloatArray, float, float] | None = None
     warm: NDArray[np.int32] | None = None
+    axis = np.full(2 * prob.k, -1, dtype=np.int32)  # separating axis memory per sole pair
+    polish_failed = False
     for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
-        r, A, V, g, H, gap = prob.evaluate(z, mu if np.any(mu != 0.0) else None)
+        r, A, V, g, H, gap = prob.evaluate(z, mu if np.any(mu != 0.0) else None, axis)
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
@@ -226,6 +231,18 @@ def solve(
             if soft_violated:
                 status = "infeasible"
                 break
+        if not soft_violated and res < 1e-5 and abs(float(g @ d)) < opt_tol * (1 + abs(V)):
+            # the objective has converged to opt_tol; the limits' curvature (not in H) would
+            # make the last digits slow: project onto goal and limits instead (below)
+            viol = prob.violations(z)
+            if max(viol["clearance"], viol["linear"]) < 1e-5 and not polish_failed:
+                zp = _polish(prob, z)
+                vp = prob.violations(zp)
+                if vp["goal"] <= accept_tol and max(vp["clearance"], vp["linear"], vp["bounds"]) <= 1e-8:
+                    z = zp
+                    status = "solved"
+                    break
+                polish_failed = True  # go on iterating toward the exact optimum
     viol = prob.violations(z)
     if status != "solved" and max(viol.values()) < 1e-3:
         # nearly feasible (the clearance's active axis can make the tail slow): project
@@ -268,7 +285,7 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
         )
         clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
         bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -_INF), clr - gap))
-        d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-11)
         if flag < 0:
             break
         z = np.clip(z + d, prob.lb, prob.ub)
