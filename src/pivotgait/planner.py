@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -39,7 +39,17 @@ FINAL_STANCES = ("parallel", "free")
 DEFAULT_START = (0.0, 0.0, 0.0, 0.19, 0.19)
 DEFAULT_MAX_DISTANCE_M = 10.0
 
-__all__ = ["DEFAULT_START", "METHODS", "heading_branch", "k_bounds", "make_plan", "plan", "validate_start"]
+__all__ = [
+    "DEFAULT_START",
+    "METHODS",
+    "SolveFn",
+    "heading_branch",
+    "k_bounds",
+    "k_search",
+    "make_plan",
+    "plan",
+    "validate_start",
+]
 
 
 def _numbers(name: str, value: Any, count: int) -> FloatArray:
@@ -121,26 +131,35 @@ def k_bounds(
     return k_eq5, max(k_dist, k_yaw)
 
 
+SolveFn = Callable[[Problem, FloatArray], Solution]
+"""``solve(problem, z0) -> Solution``: one local solve at a fixed k."""
+
+
 def _solve_k(
     prob: Problem,
     method: str,
     *,
     record: bool,
     path: tuple[FloatArray, FloatArray] | None = None,
+    solve_fn: SolveFn | None = None,
 ) -> tuple[Solution | None, list[Solution]]:
     """Solve one k from the initial guesses in turn; stop at the first success.
 
-    The SQP also tries the long-stride guesses (:mod:`pivotgait.guess`,
-    ``"stride"``), and continues once from the end of a solve that ran out of
-    iterations with every limit already (nearly) met: at the fewest SoW the
-    clearance tail of such a solve is slow, and a fresh start finishes it.
+    Besides the line and turn guesses, the search tries the warm start from the
+    closest try at k - 1 (``"path"``) first and, when a guess came near the goal,
+    the long-stride guesses (:mod:`pivotgait.guess`, ``"stride"``); it continues
+    once from the end of a solve that ran out of iterations with every limit
+    already (nearly) met: at the fewest SoW the clearance tail of such a solve is
+    slow, and a fresh start finishes it. ``solve_fn`` replaces the SQP solver
+    (the baselines run this same search with their own solvers).
 
     Returns:
         ``(the successful solution or None, every solution tried)``.
     """
     tried: list[Solution] = []
     guesses = [("line", False), ("turn", False), ("turn", True)]
-    if method == "sqp":
+    solve = _solver(method, record=record, solve_fn=solve_fn)
+    if method != "paper":
         if path is not None:
             guesses.insert(0, ("path", False))
         if prob.k >= 3:
@@ -149,13 +168,15 @@ def _solve_k(
         if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
             break  # far from the goal with every rough guess: this k is out of reach
         z0 = initial_guess(prob, shape=shape, backward=backward, path=path)
-        if method == "paper":
-            sol = paper_solver.solve(prob, z0, record=record)
-        else:
-            sol = sqp_solver.solve(prob, z0, record=record)
-            if not sol.success and sol.status == "max_iter" and _nearly_feasible(prob, sol.z):
-                tried.append(sol)
-                sol = sqp_solver.solve(prob, sol.z, record=record)
+        sol = solve(prob, z0)
+        if (
+            method != "paper"
+            and not sol.success
+            and sol.status == "max_iter"
+            and _nearly_feasible(prob, sol.z)
+        ):
+            tried.append(sol)
+            sol = solve(prob, sol.z)
         tried.append(sol)
         if sol.success:
             return sol, tried
@@ -163,6 +184,17 @@ def _solve_k(
             break  # two rough trajectories, then Fig. 4 adds a step
     return None, tried
 
+
+def _solver(method: str, *, record: bool, solve_fn: SolveFn | None) -> SolveFn:
+    if solve_fn is not None:
+        return solve_fn
+    if method == "paper":
+        return lambda p, z: paper_solver.solve(p, z, record=record)
+    return lambda p, z: sqp_solver.solve(p, z, record=record)
+
+
+_DOWN_GATE = 0.1
+"""A k whose closest try came this close to the goal [m, rad] is retried from the plan at k + 1."""
 
 _STRIDE_GATE = 0.1
 """The long-stride guesses are tried only when another guess came this close to the goal [m, rad]."""
@@ -268,11 +300,9 @@ def plan(
             f"({dist:.3f} m away, heading change {math.degrees(g_branch[2] - q0[2]):.1f} deg)",
             tuple(attempts),
         )
-    iterations = 0
-    best_err = math.inf
-    path: tuple[FloatArray, FloatArray] | None = None
-    for k in range(k_first, k_hi + 1):
-        prob = Problem(
+
+    def make_problem(k: int) -> Problem:
+        return Problem(
             robot=rob,
             start=q0,
             goal=g_branch,
@@ -284,7 +314,72 @@ def plan(
             forward=fwd,
             turn_constraint=True,
         )
-        sol, tried = _solve_k(prob, meth, record=record, path=path)
+
+    return k_search(
+        make_problem,
+        g,
+        k_first=k_first,
+        k_hi=k_hi,
+        method=meth,
+        record=record,
+        attempts=attempts,
+        k_min_eq5=k_eq5,
+        t0=t0,
+    )
+
+
+def k_search(
+    make_problem: Callable[[int], Problem],
+    goal: FloatArray,
+    *,
+    k_first: int,
+    k_hi: int,
+    method: str,
+    record: bool = False,
+    attempts: Sequence[Attempt] = (),
+    k_min_eq5: int = 0,
+    t0: float | None = None,
+    solve_fn: SolveFn | None = None,
+    label: str | None = None,
+) -> Plan:
+    """The k search of Sec. II-B: the first k from ``k_first`` up whose plan passes its check.
+
+    At each k, :func:`_solve_k` tries its initial guesses; a k whose closest try
+    came within ``_DOWN_GATE`` of the goal is retried once from the next k's plan
+    (its stance path squeezed into k stances), so that a plan with one SoW fewer
+    is not missed for want of a good guess.
+
+    Args:
+        make_problem: the :class:`Problem` at a given k.
+        goal: the goal as requested (for the plan's goal error) [m, m, rad].
+        k_first: first k tried.
+        k_hi: last k tried.
+        method: ``"sqp"`` or ``"paper"`` (which solver, which guesses).
+        record: keep the objective history of the accepted solve.
+        attempts: attempts so far (the certificates below ``k_first``).
+        k_min_eq5: Eq. 5's k_min, reported in the plan.
+        t0: ``time.perf_counter()`` at the start of planning; None = now.
+        solve_fn: replaces the method's solver (the baselines); None = the method's.
+        label: the plan's ``method`` field; None = ``method``.
+
+    Raises:
+        InfeasibleError: no plan within ``k_hi`` SoW.
+    """
+    t_start = time.perf_counter() if t0 is None else t0
+    meth = method
+    name = label or method
+    g = np.asarray(goal, dtype=float)
+    k_eq5 = k_min_eq5
+    attempts = list(attempts)
+    solve = _solver(meth, record=record, solve_fn=solve_fn)
+
+    iterations = 0
+    best_err = math.inf
+    path: tuple[FloatArray, FloatArray] | None = None
+    near_miss: tuple[Problem, float] | None = None
+    for k in range(k_first, k_hi + 1):
+        prob = make_problem(k)
+        sol, tried = _solve_k(prob, meth, record=record, path=path, solve_fn=solve_fn)
         iterations += sum(s.iterations for s in tried)
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
@@ -293,9 +388,25 @@ def plan(
         if sol is None:
             worst = tried[-1]
             attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
+            near_miss = (prob, err_k) if meth != "paper" and err_k < _DOWN_GATE else None
             continue
+        if near_miss is not None and near_miss[0].k == k - 1:
+            # k - 1 came close: try it once more from this plan's stance path squeezed
+            # into k - 1 stances (the long strides a fewest-steps plan needs)
+            low = near_miss[0]
+            z_low = solve(low, initial_guess(low, shape="path", path=stance_path(prob, sol.z)))
+            iterations += z_low.iterations
+            if z_low.success:
+                down = make_plan(
+                    low, z_low, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
+                )
+                if not down.check():
+                    attempts[-1] = Attempt(k - 1, "ok", down.goal_error, "solved from the k + 1 plan")
+                    down.attempts = tuple(attempts)
+                    down.time_ms = (time.perf_counter() - t_start) * 1e3
+                    return down
         result = make_plan(
-            prob, sol, g, method=meth, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
+            prob, sol, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
         )
         problems = result.check()
         if problems:
@@ -303,7 +414,7 @@ def plan(
             continue
         attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
         result.attempts = tuple(attempts)
-        result.time_ms = (time.perf_counter() - t0) * 1e3
+        result.time_ms = (time.perf_counter() - t_start) * 1e3
         return result
     raise InfeasibleError(
         f"no plan within k_max = {k_hi} SoW meets every limit; closest goal error "

@@ -8,11 +8,13 @@ initial guess):
 * :mod:`pivotgait.baselines.ipopt`: IPOPT through CasADi, on the model rebuilt
   as CasADi expressions (casadi is imported on first use).
 
-Each has ``solve(prob, z0) -> Solution``. :func:`plan_with` wraps either in the
-same k search as :func:`pivotgait.plan` (start at the rigorous lower bound of
-:func:`pivotgait.planner.k_bounds`, up to ``k_max`` = bound + 10; at each k the
-initial guesses ``line``, ``turn``, ``turn`` backwards in that order; accept the
-first solution whose plan passes :meth:`Plan.check`).
+Each has ``solve(prob, z0) -> Solution``. :func:`plan_with` runs either in the
+k search of :func:`pivotgait.plan` itself (:func:`pivotgait.planner.k_search`:
+from the rigorous lower bound of :func:`pivotgait.planner.k_bounds` up to
+``k_max`` = bound + 10; at each k the same initial guesses in the same order,
+the same restart and the same retry of a near-miss k from the next k's plan;
+the first solution whose plan passes :meth:`Plan.check` is accepted), with the
+baseline's solver in place of the SQP.
 
 Example::
 
@@ -30,10 +32,10 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import Attempt, InfeasibleError, InputError
+from ..errors import Attempt, InputError
 from ..guess import initial_guess
-from ..plan import GOAL_TOL, Plan
-from ..planner import DEFAULT_START, heading_branch, k_bounds, make_plan, validate_start
+from ..plan import Plan
+from ..planner import DEFAULT_START, heading_branch, k_bounds, k_search, make_plan, validate_start
 from ..problem import FinalStance, Objective, Problem, Solution, Turn
 from ..robot import Robot, get_robot
 
@@ -142,9 +144,9 @@ def plan_with(
         Attempt(k, "certificate", math.nan, "below the reachability lower bound") for k in range(1, k_lb)
     ]
     fwd = (turn is not None) if forward is None else bool(forward)
-    iterations = 0
-    for k in range(k_lb, k_hi + 1):
-        prob = Problem(
+
+    def make_problem(k: int) -> Problem:
+        return Problem(
             robot=rob,
             start=q0,
             goal=g_branch,
@@ -155,23 +157,19 @@ def plan_with(
             final_stance=final_stance,
             forward=fwd,
         )
-        sol, tried = solve_k(prob, solver)
-        iterations += sum(s.iterations for s in tried)
-        err = min(s.goal_error for s in tried)
-        if sol is None:
-            attempts.append(Attempt(k, "infeasible", err, f"{tried[-1].status} after {len(tried)} start(s)"))
-            continue
-        result = make_plan(prob, sol, g, method=str(name), iterations=iterations)
-        problems = result.check()
-        if problems:
-            attempts.append(Attempt(k, "limit", err, "; ".join(str(v) for v in problems[:3])))
-            continue
-        attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
-        result.attempts = tuple(attempts)
-        ex = (exclude_seconds() if exclude_seconds else 0.0) - ex0
-        result.time_ms = (time.perf_counter() - t0 - ex) * 1e3
-        return result
-    raise InfeasibleError(
-        f"{name}: no plan within k_max = {k_hi} SoW (tried k = {k_lb}..{k_hi}; goal tolerance {GOAL_TOL})",
-        tuple(attempts),
+
+    # the k search of pivotgait.plan itself, with this solver in place of the SQP
+    result = k_search(
+        make_problem,
+        g,
+        k_first=k_lb,
+        k_hi=k_hi,
+        method="sqp",
+        attempts=attempts,
+        solve_fn=solver,
+        label=str(name),
+        t0=t0,
     )
+    ex = (exclude_seconds() if exclude_seconds else 0.0) - ex0
+    result.time_ms = (time.perf_counter() - t0 - ex) * 1e3
+    return result
