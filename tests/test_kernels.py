@@ -108,3 +108,19 @@ def test_bad_buffers_raise():
     z = np.zeros(4)
     with pytest.raises(ValueError, match="buffer sizes"):
         k.merit(4, z, np.zeros(30), np.zeros(8), np.zeros(4), np.zeros(10), np.zeros(4), np.zeros(1), 0.01)
+
+
+@needs_kernels
+@pytest.mark.parametrize("n", [1, 7, 40])
+def test_make_pd_compiled_matches_numpy(n, monkeypatch):
+    from pivotgait.solvers import sqp
+
+    rng = np.random.default_rng(n)
+    M = rng.normal(size=(n, n))
+    H = M + M.T - 2.0 * np.eye(n)
+    fast = sqp._make_pd(H)
+    monkeypatch.setattr(sqp, "_kernels", None)
+    ref = sqp._make_pd(H)
+    np.testing.assert_allclose(fast, ref, rtol=1e-14, atol=1e-14)
+    assert np.linalg.eigvalsh(fast).min() > 0.0
+    np.testing.assert_allclose(fast - np.diag(np.diag(fast)), 0.5 * (H + H.T) - np.diag(np.diag(H)))

@@ -400,11 +400,76 @@ done:
     return ret;
 }
 
+/* in-place Cholesky test of the n x n matrix a (lower triangle used, overwritten); 0 when PD */
+static int cholesky_fails(double *a, int n) {
+    for (int j = 0; j < n; j++) {
+        double d = a[(size_t)j * n + j];
+        for (int k = 0; k < j; k++) d -= a[(size_t)j * n + k] * a[(size_t)j * n + k];
+        if (!(d > 0.0)) return 1;
+        d = sqrt(d);
+        a[(size_t)j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double v = a[(size_t)i * n + j];
+            for (int k = 0; k < j; k++) v -= a[(size_t)i * n + k] * a[(size_t)j * n + k];
+            a[(size_t)i * n + j] = v / d;
+        }
+    }
+    return 0;
+}
+
+/* make_pd(H, out, floor) -> tau: out = sym(H) + tau I with the smallest doubling tau that
+ * admits a Cholesky factor (Nocedal and Wright, Algorithm 3.3; solvers/sqp.py: _make_pd) */
+static PyObject *py_make_pd(PyObject *self, PyObject *args) {
+    (void)self;
+    Py_buffer bH, bout;
+    double floor_;
+    if (!PyArg_ParseTuple(args, "y*w*d", &bH, &bout, &floor_)) return NULL;
+    PyObject *ret = NULL;
+    Py_ssize_t nn = bH.len / (Py_ssize_t)sizeof(double);
+    int n = (int)floor(sqrt((double)nn) + 0.5);
+    const double *H = (const double *)bH.buf;
+    double *out = (double *)bout.buf;
+    double *work = NULL;
+    if ((Py_ssize_t)n * n != nn || bout.len < bH.len) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.make_pd: H must be square and out as large");
+        goto done;
+    }
+    work = (double *)malloc((size_t)nn * sizeof(double) + 1);
+    if (!work) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double dmin = INFINITY, dmax = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) out[(size_t)i * n + j] = 0.5 * (H[(size_t)i * n + j] + H[(size_t)j * n + i]);
+    for (int i = 0; i < n; i++) {
+        double d = out[(size_t)i * n + i];
+        if (d < dmin) dmin = d;
+        if (fabs(d) > dmax) dmax = fabs(d);
+    }
+    double tau = dmin > floor_ ? 0.0 : floor_ - dmin;
+    double scale = 1e-3 * (dmax > 1.0 ? dmax : 1.0);
+    for (int attempt = 0; attempt < 60; attempt++) {
+        memcpy(work, out, (size_t)nn * sizeof(double));
+        for (int i = 0; i < n; i++) work[(size_t)i * n + i] += tau;
+        if (!cholesky_fails(work, n)) break;
+        tau = (2.0 * tau > scale) ? 2.0 * tau : scale;
+    }
+    for (int i = 0; i < n; i++) out[(size_t)i * n + i] += tau;
+    ret = PyFloat_FromDouble(tau);
+done:
+    free(work);
+    PyBuffer_Release(&bH);
+    PyBuffer_Release(&bout);
+    return ret;
+}
+
 static PyMethodDef methods[] = {
     {"evaluate", py_evaluate, METH_VARARGS,
      "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap, axis) -> V"},
     {"merit", py_merit, METH_VARARGS,
      "merit(n2, z, params, p_desired, Ly, yaw_const, A_lin, b_lin, clearance) -> (V, infeas, |r|, min gap, max lin)"},
+    {"make_pd", py_make_pd, METH_VARARGS, "make_pd(H, out, floor) -> tau (out = sym(H) + tau I, positive definite)"},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels",

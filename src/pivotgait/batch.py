@@ -230,8 +230,10 @@ def _iter_local(
         pool = [_Worker(ctx, plan_fn, kwargs) for _ in range(min(workers, len(tasks)))]
         remaining = len(tasks)
         while remaining:
+            # near the end one goal at a time, so that no worker waits on another's queue
+            depth = _PREFETCH if len(pending) > _PREFETCH * len(pool) else 1
             for w in pool:
-                while pending and len(w.queue) < _PREFETCH:
+                while pending and len(w.queue) < depth:
                     pos = pending.popleft()
                     try:
                         w.send(pos, *tasks[pos])

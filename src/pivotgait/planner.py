@@ -182,6 +182,13 @@ def _solve_k(
             return sol, tried
         if method == "paper" and shape == "turn":
             break  # two rough trajectories, then Fig. 4 adds a step
+    if method != "paper" and solve_fn is None and min(s.goal_error for s in tried) < _TRUST_GATE:
+        # a near miss: the rough guesses again, with a trust region on the first steps
+        for shape, backward in guesses[-5:-2] if prob.k >= 3 else guesses[-3:]:
+            sol = sqp_solver.solve(prob, initial_guess(prob, shape=shape, backward=backward), trust=_TRUST)
+            tried.append(sol)
+            if sol.success:
+                return sol, tried
     return None, tried
 
 
@@ -192,6 +199,12 @@ def _solver(method: str, *, record: bool, solve_fn: SolveFn | None) -> SolveFn:
         return lambda p, z: paper_solver.solve(p, z, record=record)
     return lambda p, z: sqp_solver.solve(p, z, record=record)
 
+
+_TRUST_GATE = 0.5
+"""A k whose closest try came this close to the goal [m, rad] is retried with a trust region."""
+
+_TRUST = 1.0
+"""Initial trust radius of the near-miss retries [rad; lengths in length_scale_m]."""
 
 _DOWN_GATE = 0.1
 """A k whose closest try came this close to the goal [m, rad] is retried from the plan at k + 1."""

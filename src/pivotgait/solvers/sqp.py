@@ -27,9 +27,8 @@ import math
 import daqp
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dpotrf
 
-from ..problem import Problem, Solution
+from ..problem import Problem, Solution, _kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -47,25 +46,26 @@ _INF = 1e30
 def _make_pd(H: FloatArray, *, floor: float = 1e-6) -> FloatArray:
     """``H + tau I`` with the smallest tau (doubling) that admits a Cholesky factor.
 
-    Nocedal and Wright's Algorithm 3.3; LAPACK's ``dpotrf`` tells a failure in
-    microseconds, where an eigendecomposition costs milliseconds.
+    Nocedal and Wright's Algorithm 3.3 (compiled in ``pivotgait._kernels`` when built;
+    a Cholesky test costs microseconds where an eigendecomposition costs milliseconds).
     """
+    if _kernels is not None:
+        out = np.empty_like(H)
+        _kernels.make_pd(np.ascontiguousarray(H, dtype=float), out, floor)
+        return out
     Hs = 0.5 * (H + H.T)
     d = np.diag(Hs)
-    dmin = float(d.min())
-    tau = 0.0 if dmin > floor else floor - dmin
+    tau = 0.0 if float(d.min()) > floor else floor - float(d.min())
     scale = 1e-3 * max(1.0, float(np.abs(d).max()))
-    idx = np.arange(H.shape[0])
+    eye = np.eye(H.shape[0])
     for _ in range(60):
-        Ht = Hs.copy()
-        Ht[idx, idx] += tau
-        _, info = dpotrf(Ht, lower=1, clean=0, overwrite_a=0)
-        if info == 0:
-            return Ht
-        tau = max(2.0 * tau, scale)
-    Ht = Hs.copy()
-    Ht[idx, idx] += tau
-    return Ht
+        try:
+            np.linalg.cholesky(Hs + tau * eye)
+        except np.linalg.LinAlgError:
+            tau = max(2.0 * tau, scale)
+            continue
+        break
+    return Hs + tau * eye if tau > 0 else Hs
 
 
 def _merit(prob: Problem, z: FloatArray, nu: float, clr: float) -> tuple[float, float, float]:
@@ -100,6 +100,7 @@ def solve(
     goal_tol: float = 1e-9,
     accept_tol: float = 1e-6,
     opt_tol: float = 1e-5,
+    trust: float | None = None,
     record: bool = False,
 ) -> Solution:
     """Solve one :class:`Problem` from the initial guess ``z0``.
@@ -114,6 +115,11 @@ def solve(
             allowable error of 0.0005.
         opt_tol: the iteration ends when a feasible step's predicted change of V is below
             ``opt_tol (1 + |V|)`` (relative optimality of V).
+        trust: initial radius of a box trust region on the step [rad, with lengths in
+            ``length_scale_m``], doubled after a full step (up to 4x) and halved after
+            a cut one; None = no trust region (the default: the fastest when the first
+            guess is good). A trust region keeps the first steps from jumping onto a
+            vertex of the limits where the soles are stuck short of their clearance.
         record: keep ``(B, A')`` per iteration in ``Solution.history``.
     """
     prob = problem
@@ -142,6 +148,9 @@ def solve(
     warm: NDArray[np.int32] | None = None
     axis = np.full(2 * prob.k, -1, dtype=np.int32)  # separating axis memory per sole pair
     polish_failed = False
+    radius = trust if trust is not None else 0.0
+    tscale = np.ones(n)
+    tscale[prob.n_p : prob.n_p + prob.n_lam] = prob.objective.length_scale_m
     for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
         r, A, V, g, H, gap = prob.evaluate(z, mu if np.any(mu != 0.0) else None, axis)
         if record:
@@ -149,8 +158,12 @@ def solve(
             history.append((B, Ap))
         Hq = _make_pd(H)
         lin_z = prob.A_lin @ z if n_lin else np.zeros(0)
-        bu = np.concatenate((prob.ub - z, -r, prob.b_lin - lin_z, np.full(2 * prob.k, _INF)))
-        bl = np.concatenate((prob.lb - z, -r, lin_lo, clr - gap))
+        lo, hi = prob.lb - z, prob.ub - z
+        if trust is not None:
+            # a box trust region [rad; lengths in length_scale_m], within the bounds
+            lo, hi = np.maximum(lo, -radius * tscale), np.minimum(hi, radius * tscale)
+        bu = np.concatenate((hi, -r, prob.b_lin - lin_z, np.full(2 * prob.k, _INF)))
+        bl = np.concatenate((lo, -r, lin_lo, clr - gap))
         flag = -10
         if warm is not None:
             # warm start from the last active set; a cold start decides only when the warm
@@ -206,6 +219,9 @@ def solve(
             last = (zt, phi, inf_t)
             accepted = phi <= phi0 + 1e-4 * alpha * min(pred, 0.0)
         step = float(np.abs(zt - z).max())
+        if trust is not None:
+            full = accepted and alpha == 1.0
+            radius = min(4.0 * trust, 2.0 * radius) if full else max(0.05, 0.5 * radius)
         z = np.clip(zt, prob.lb, prob.ub)
         cached = None
         if accepted and last is not None and last[0] is zt and np.array_equal(z, zt):

@@ -1,0 +1,125 @@
+"""Batch planning speed-up on the local cores (issue 4, part 3).
+
+Run: ``python benchmarks/batch_speedup.py [--goals N] [--repeats R]``.
+
+Plans the benchmark's random goals (``benchmarks/run.py``: seed 0, x, y ~ U[-3, 3] m,
+theta ~ U[-pi, pi], from (0, 0, 0, 0.19, 0.19), HRP-2) with
+:func:`pivotgait.plan_many` at ``workers=1`` (in this process) and ``workers=2``
+(two spawned worker processes, start-up included), alternating the two ``R`` times;
+the speed-up is the ratio of the median wall times. A control measures what the
+machine's two cores give on a pure-Python loop in 1 and 2 processes at the same
+time (on a shared machine that bounds what any batch can reach). Writes
+``benchmarks/BATCH.md``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import datetime as dt  # noqa: E402
+import json  # noqa: E402
+import multiprocessing as mp  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from run import START, machine, make_goals  # noqa: E402
+
+import pivotgait  # noqa: E402
+
+
+def _spin(n: int) -> int:
+    acc = 0
+    for i in range(n):
+        acc = (acc + i * i) % 1000003
+    return acc
+
+
+def control(n: int = 6_000_000) -> float:
+    """Speed-up of the bare cores: one loop alone vs the same loop in two processes at once."""
+    t0 = time.perf_counter()
+    _spin(n)
+    one = time.perf_counter() - t0
+    ctx = mp.get_context("spawn")
+    procs = [ctx.Process(target=_spin, args=(n,)) for _ in range(2)]
+    t0 = time.perf_counter()
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    two = time.perf_counter() - t0  # twice the work
+    return 2.0 * one / two
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--goals", type=int, default=200, help="random goals (default 200)")
+    ap.add_argument("--repeats", type=int, default=3, help="alternating runs per worker count")
+    ap.add_argument("--out", type=Path, default=HERE / "BATCH.md")
+    args = ap.parse_args(argv)
+    goals = [g["goal"] for g in make_goals(args.goals)[3:]]
+    load0 = os.getloadavg()[0]
+    times: dict[int, list[float]] = {1: [], 2: []}
+    controls: list[float] = []
+    same = True
+    ref: list[str] | None = None
+    for r in range(args.repeats):
+        controls.append(control())
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            out = pivotgait.plan_many(goals, workers=w, start=START)
+            times[w].append(time.perf_counter() - t0)
+            lines = [
+                json.dumps({k: v for k, v in o.to_dict().items() if k != "time_ms"})
+                if isinstance(o, pivotgait.Plan)
+                else type(o).__name__
+                for o in out
+            ]
+            same = same and (ref is None or lines == ref)
+            ref = ref or lines
+            print(f"run {r + 1}: workers={w} {times[w][-1]:.2f} s", flush=True)
+    t1, t2 = statistics.median(times[1]), statistics.median(times[2])
+    speed = t1 / t2
+    ctl = statistics.median(controls)
+    ok = sum(1 for line in (ref or []) if line.startswith("{"))
+    m = machine()
+    text = "\n".join(
+        [
+            "# Batch planning speed-up",
+            "",
+            f"Command: `python benchmarks/batch_speedup.py --goals {args.goals} --repeats {args.repeats}`; "
+            f"{dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC; pivotgait {pivotgait.__version__}; "
+            f"{m.get('Model name', platform.processor())}, {os.cpu_count()} CPUs, git {m.get('git', '?')}; load average {load0:.2f} at start.",
+            "",
+            f"{args.goals} random goals of `benchmarks/run.py` ({ok} planned, the rest reported as errors), "
+            "`pivotgait.plan_many(goals, workers=N)`, wall time including the workers' start-up, "
+            f"{args.repeats} alternating runs each (median).",
+            "",
+            "| workers | median s | runs s | speed-up |",
+            "|---|---|---|---|",
+            f"| 1 | {t1:.2f} | {', '.join(f'{t:.2f}' for t in times[1])} | 1.00 |",
+            f"| 2 | {t2:.2f} | {', '.join(f'{t:.2f}' for t in times[2])} | **{speed:.2f}** |",
+            "",
+            f"Control (the same pure-Python loop, 1 process vs 2 at once): {ctl:.2f}x "
+            f"(runs {', '.join(f'{c:.2f}' for c in controls)}); the batch reaches "
+            f"{100 * speed / ctl:.0f} % of it.",
+            f"Plans with 2 workers identical to 1 worker (JSON without time_ms): {'yes' if same else 'NO'}.",
+            "",
+        ]
+    )
+    args.out.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
