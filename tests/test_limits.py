@@ -74,3 +74,25 @@ def test_sat_gap_value_equals_sat_gap():
     y1, y2 = rng.uniform(-3, 3, 50), rng.uniform(-3, 3, 50)
     kw = {"half_length_m": L / 2, "half_width_m": W / 2}
     assert np.allclose(sat_gap(c1, y1, c2, y2, **kw)[0], sat_gap_value(c1, y1, c2, y2, **kw), atol=1e-15)
+
+
+def test_sat_gap_axis_memory_keeps_a_nearly_best_axis():
+    """Any one axis proves the clearance; a kept axis is within the hysteresis of the best."""
+    c0, y0 = np.zeros((1, 2)), np.array([0.0])
+    # the second sole 0.2 m to the side and slightly turned: lateral axes of both soles nearly tie
+    c1, y1 = np.array([[0.0, 0.2]]), np.array([0.02])
+    kw = dict(half_length_m=L / 2, half_width_m=W / 2)
+    best, _ = sat_gap(c0, y0, c1, y1, **kw)
+    axis = np.full(1, -1, dtype=np.int32)
+    g1, _ = sat_gap(c0, y0, c1, y1, axis=axis, hysteresis_m=1e-3, **kw)
+    assert g1[0] == best[0] and 0 <= axis[0] < 4
+    chosen = int(axis[0])
+    assert chosen in (1, 3)  # a lateral axis
+    other = 3 if chosen == 1 else 1  # the other sole's lateral axis
+    axis[0] = other
+    g2, _ = sat_gap(c0, y0, c1, y1, axis=axis, hysteresis_m=1e-3, **kw)
+    assert axis[0] == other  # kept: within 1 mm of the best
+    assert best[0] - 1e-3 <= g2[0] <= best[0]
+    axis[0] = 0  # a toe axis, far from the best: dropped for the best one
+    g3, _ = sat_gap(c0, y0, c1, y1, axis=axis, hysteresis_m=1e-3, **kw)
+    assert axis[0] == chosen and g3[0] == best[0]

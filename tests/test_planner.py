@@ -68,7 +68,10 @@ def test_free_final_stance():
 
 def test_fewest_steps_lower_bound_is_respected():
     p = pivotgait.plan((1.0, 1.0, 0.0))
-    assert [a.outcome for a in p.attempts][: p.sow - 1] == ["certificate"] * (p.sow - 1) or p.sow >= 1
+    # every smaller k is accounted for: ruled out by the bound or tried and found infeasible
+    assert [a.sow for a in p.attempts] == list(range(1, p.sow + 1))
+    assert all(a.outcome in ("certificate", "infeasible") for a in p.attempts[:-1])
+    assert p.attempts[-1].outcome == "ok"
     with pytest.raises(pivotgait.InfeasibleError) as ei:
         pivotgait.plan((1.0, 1.0, 0.0), k_max=p.sow - 1)
     assert ei.value.attempts
@@ -105,3 +108,34 @@ def test_bad_input_is_a_value_error_naming_the_value(kwargs, needle):
         pivotgait.plan(goal, **kwargs)
     assert isinstance(ei.value, ValueError) and isinstance(ei.value, pivotgait.PivotgaitError)
     assert needle in str(ei.value)
+
+
+def test_long_stride_goal_gets_the_fewest_steps():
+    """A goal (benchmark r017) whose 4-SoW plan needs near-maximal strides.
+
+    IPOPT finds a valid 4-SoW plan; the line and turn guesses alone lead the SQP to a
+    vertex of the limits where two soles stay 3.2 mm short of their clearance, so the
+    planner returned 5 SoW before the trust-region retry of a near-miss k.
+    """
+    p = pivotgait.plan((0.15212593485435555, -1.138548746646266, 2.440953949430197))
+    assert p.sow == 4
+    assert independent_check(p.to_dict(), HRP2) == []
+
+
+def test_k_search_runs_any_solver():
+    """The baselines' k search is the planner's: same plan with the SQP passed in as a callable."""
+    from pivotgait.baselines import plan_with
+    from pivotgait.solvers import sqp
+
+    calls = []
+
+    def counting(prob, z0):
+        calls.append(prob.k)
+        return sqp.solve(prob, z0)
+
+    goal, turn = TARGETS["A"]
+    ours = pivotgait.plan(goal, turn=turn)
+    theirs = plan_with(counting, goal, turn=turn)
+    assert calls and max(calls) == ours.sow
+    assert theirs.sow == ours.sow
+    assert [f.to_dict() for f in theirs.footsteps] == [f.to_dict() for f in ours.footsteps]
