@@ -148,6 +148,7 @@ def solve(
     warm: NDArray[np.int32] | None = None
     axis = np.full(2 * prob.k, -1, dtype=np.int32)  # separating axis memory per sole pair
     polish_failed = False
+    elastic_next = False
     radius = trust if trust is not None else 0.0
     tscale = np.ones(n)
     tscale[prob.n_p : prob.n_p + prob.n_lam] = prob.objective.length_scale_m
@@ -165,11 +166,13 @@ def solve(
         bu = np.concatenate((hi, -r, prob.b_lin - lin_z, np.full(2 * prob.k, _INF)))
         bl = np.concatenate((lo, -r, lin_lo, clr - gap))
         flag = -10
-        if warm is not None:
+        if elastic_next:
+            pass  # the last elastic step left the goal rows far from met: no hard QP this time
+        elif warm is not None:
             # warm start from the last active set; a cold start decides only when the warm
             # start itself failed (an infeasible QP is infeasible from any working set)
             d, flag, lam = _qp(Hq, g, A, bu, bl, warm)
-        if flag < 0 and flag != _DAQP_INFEASIBLE:
+        if flag < 0 and flag != _DAQP_INFEASIBLE and not elastic_next:
             d, flag, lam = _qp(Hq, g, A, bu, bl, sense)
         soft_violated = False
         if flag < 0:
@@ -180,13 +183,16 @@ def solve(
                 status = "infeasible"
                 break
         Jr = A[:3]
+        res = float(np.linalg.norm(r))
+        # after an elastic step that met less than half of the goal rows' linear model, the
+        # next QP is most likely infeasible too: go straight to the elastic one
+        elastic_next = soft_violated and float(np.linalg.norm(r + Jr @ d)) > 0.5 * res
         # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
         mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
         warm = None if soft_violated else _warm_sense(sense, lam, n, n + 3)
         lam_abs = float(np.abs(lam[n:]).max()) if lam.size > n else 0.0
         if not soft_violated:
             nu = max(nu, 1.5 * lam_abs + 1.0)
-        res = float(np.linalg.norm(r))
         # line search on the l1 merit, with a second-order correction of the goal rows
         # against the Maratos effect (a full step that the goal's curvature would reject)
         if cached is not None and cached[0] is z:
