@@ -149,6 +149,7 @@ def solve(
     axis = np.full(2 * prob.k, -1, dtype=np.int32)  # separating axis memory per sole pair
     polish_failed = False
     elastic_next = False
+    warm_soft: NDArray[np.int32] | None = None
     radius = trust if trust is not None else 0.0
     tscale = np.ones(n)
     tscale[prob.n_p : prob.n_p + prob.n_lam] = prob.objective.length_scale_m
@@ -177,7 +178,10 @@ def solve(
         soft_violated = False
         if flag < 0:
             # the goal cannot be met by this step within the limits: elastic goal rows
-            d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
+            if warm_soft is not None:
+                d, flag, lam = _qp(Hq, g, A, bu, bl, warm_soft)
+            if flag < 0:
+                d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
             soft_violated = True
             if flag < 0:
                 status = "infeasible"
@@ -190,6 +194,7 @@ def solve(
         # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
         mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
         warm = None if soft_violated else _warm_sense(sense, lam, n, n + 3)
+        warm_soft = _warm_sense(sense_soft, lam, n, n + 3) if soft_violated else None
         lam_abs = float(np.abs(lam[n:]).max()) if lam.size > n else 0.0
         if not soft_violated:
             nu = max(nu, 1.5 * lam_abs + 1.0)
