@@ -45,6 +45,9 @@ FinalStance = Literal["parallel", "free"]
 __all__ = ["Objective", "Problem", "Solution"]
 
 _NO_MU = np.zeros(2)
+_LINEAR_FIELDS = ("Ls", "Ly", "A_lin", "b_lin", "a_theta", "lb", "ub", "p_desired", "l_desired")
+_LINEAR_CACHE: dict[tuple[object, ...], dict[str, object]] = {}
+_LINEAR_CACHE_SIZE = 512
 _NO_AXIS = np.zeros(0, dtype=np.int32)
 AXIS_HYSTERESIS_M = 1e-3
 """An SQP keeps a pair's separating axis while its gap is within this of the largest [m]."""
@@ -160,6 +163,31 @@ class Problem:
 
     # -- linear structure -----------------------------------------------------------
     def _build_linear(self) -> None:
+        """Linear structure (Ls, Ly, rows, bounds, desired inputs), shared by equal problems.
+
+        It depends on the robot, k, the options and the objective only (not on the start
+        or the goal), so it is built once per such key and reused read-only.
+        """
+        key = (
+            self.robot, self.k, self.final_stance, self.turn, self.turn_constraint,
+            self.forward, self.turn_min_rad, self.objective,
+        )  # fmt: skip
+        data = _LINEAR_CACHE.get(key)
+        if data is None:
+            self._compute_linear()
+            data = {name: getattr(self, name) for name in _LINEAR_FIELDS}
+            for v in data.values():
+                if isinstance(v, np.ndarray):
+                    v.flags.writeable = False
+            if len(_LINEAR_CACHE) >= _LINEAR_CACHE_SIZE:
+                _LINEAR_CACHE.clear()
+            _LINEAR_CACHE[key] = data
+        for name, v in data.items():
+            setattr(self, name, v)
+        # constant yaw offsets of the footsteps (zero here; a stance with yawed feet sets them)
+        self.yaw_const = np.zeros(self.n_feet)
+
+    def _compute_linear(self) -> None:
         k2, n = 2 * self.k, self.n
         n_feet = self.n_feet
         sign = np.ones(k2 + 1)
@@ -185,8 +213,6 @@ class Problem:
             Ly[m, off + i] = 1.0
         self.Ls = Ls
         self.Ly = Ly
-        # constant yaw offsets of the footsteps (zero here; a stance with yawed feet sets them)
-        self.yaw_const = np.zeros(n_feet)
         # rows A z <= b
         rows: list[FloatArray] = []
         ub: list[float] = []

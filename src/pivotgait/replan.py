@@ -196,7 +196,9 @@ def goal_correction(
         Cf = C[:, free]
         Mi = winv[free]
         S = (Cf * Mi) @ Cf.T
-        y = np.linalg.lstsq(S, e, rcond=None)[0]
+        # minimum-norm multipliers; the tiny ridge keeps redundant active rows solvable
+        # (a Cholesky-sized solve where lstsq's SVD costs ten times more)
+        y = np.linalg.solve(S + (1e-12 * max(1.0, float(np.trace(S)))) * np.eye(S.shape[0]), e)
         z = z.copy()
         z[free] += Mi * (Cf.T @ y)
         hit = (z < prob.lb) | (z > prob.ub)
