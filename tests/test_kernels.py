@@ -124,3 +124,25 @@ def test_make_pd_compiled_matches_numpy(n, monkeypatch):
     np.testing.assert_allclose(fast, ref, rtol=1e-14, atol=1e-14)
     assert np.linalg.eigvalsh(fast).min() > 0.0
     np.testing.assert_allclose(fast - np.diag(np.diag(fast)), 0.5 * (H + H.T) - np.diag(np.diag(H)))
+
+
+def test_planner_without_the_compiled_kernels(monkeypatch):
+    """Where no C compiler built ``_kernels``, the numpy path plans the same targets."""
+    import pivotgait
+    from conftest import TARGETS, independent_check
+    from pivotgait.solvers import sqp
+
+    plans = {}
+    for compiled in (True, False):
+        if not compiled:
+            monkeypatch.setattr(problem_mod, "_kernels", None)
+            monkeypatch.setattr(sqp, "_kernels", None)
+        for name in ("A", "B"):
+            goal, turn = TARGETS[name]
+            plans[name, compiled] = pivotgait.plan(goal, turn=turn)
+    for name in ("A", "B"):
+        ref, fallback = plans[name, True], plans[name, False]
+        assert not fallback.solution.problem.compiled
+        assert independent_check(fallback.to_dict(), HRP2) == []
+        assert fallback.sow == ref.sow
+        assert fallback.solution.objective == pytest.approx(ref.solution.objective, rel=1e-6)
