@@ -182,10 +182,18 @@ def _solve_k(
             return sol, tried
         if method == "paper" and shape == "turn":
             break  # two rough trajectories, then Fig. 4 adds a step
-    if method != "paper" and solve_fn is None and min(s.goal_error for s in tried) < _TRUST_GATE:
-        # a near miss: the rough guesses again, with a trust region on the first steps
-        for shape, backward in guesses[-5:-2] if prob.k >= 3 else guesses[-3:]:
-            sol = sqp_solver.solve(prob, initial_guess(prob, shape=shape, backward=backward), trust=_TRUST)
+    best = min(s.goal_error for s in tried)
+    if method != "paper" and solve_fn is None and best < _TRUST_GATE:
+        # a near miss: the rough guesses again, with a trust region on the first steps;
+        # a very near one also with a tighter region and the long stride
+        retries = [(shape, backward, _TRUST) for shape, backward in _ROUGH]
+        if best < _TIGHT_GATE:
+            retries += [("line", False, _TRUST_TIGHT), ("turn", False, _TRUST_TIGHT)]
+            if prob.k >= 3:
+                retries.append(("stride", False, _TRUST_TIGHT))
+        for shape, backward, radius in retries:
+            z0 = initial_guess(prob, shape=shape, backward=backward)
+            sol = sqp_solver.solve(prob, z0, trust=radius)
             tried.append(sol)
             if sol.success:
                 return sol, tried
@@ -204,6 +212,10 @@ _TRUST_GATE = 0.5
 """A k whose closest try came this close to the goal [m, rad] is retried with a trust region."""
 
 _TRUST = 1.0
+_TIGHT_GATE = 0.05
+"""A k whose closest try came this close [m, rad] is also retried with a tighter region."""
+_TRUST_TIGHT = 0.3
+_ROUGH = (("line", False), ("turn", False), ("turn", True))
 """Initial trust radius of the near-miss retries [rad; lengths in length_scale_m]."""
 
 _DOWN_GATE = 0.1

@@ -182,6 +182,10 @@ def solve(
                 d, flag, lam = _qp(Hq, g, A, bu, bl, warm_soft)
             if flag < 0:
                 d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
+            if flag < 0 and trust is not None:
+                # the trust region leaves no room to meet the linear rows: the full box once
+                bu[:n], bl[:n] = prob.ub - z, prob.lb - z
+                d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
             soft_violated = True
             if flag < 0:
                 status = "infeasible"
