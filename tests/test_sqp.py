@@ -18,8 +18,9 @@ def _problem(goal=(1.0, 1.0, 0.0), k=4) -> Problem:
 
 
 def test_trust_region_bounds_the_first_step():
-    prob = _problem()
-    z0 = np.clip(initial_guess(prob), prob.lb, prob.ub)
+    # from a plan that meets every limit, toward a goal moved by 0.2 m: the region binds
+    z0 = sqp.solve(_problem(), initial_guess(_problem())).z
+    prob = _problem(goal=(1.2, 1.0, 0.0))
     radius = 0.05
     one = sqp.solve(prob, z0, trust=radius, max_iter=1)
     step = np.abs(one.z - z0)
@@ -27,7 +28,16 @@ def test_trust_region_bounds_the_first_step():
     scale[prob.n_p : prob.n_p + prob.n_lam] = prob.objective.length_scale_m
     assert np.all(step <= radius * scale + 1e-12)
     free = sqp.solve(prob, z0, max_iter=1)
-    assert np.abs(free.z - z0).max() > radius  # without it the first step is longer
+    assert np.any(np.abs(free.z - z0) > radius * scale)  # without it the first step is longer
+
+
+def test_trust_region_gives_way_to_the_linear_rows():
+    """From a rough guess that breaks the linear rows, a tiny region would leave no step at all."""
+    prob = _problem()
+    z0 = initial_guess(prob)
+    assert (prob.A_lin @ z0 - prob.b_lin).max() > 0.05
+    sol = sqp.solve(prob, z0, trust=0.01)
+    assert sol.success
 
 
 @pytest.mark.parametrize("trust", [None, 1.0])
