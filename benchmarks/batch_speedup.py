@@ -28,6 +28,7 @@ import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -44,19 +45,32 @@ def _spin(n: int) -> int:
     return acc
 
 
+def _timed_spin(n: int, start: Any, out: Any) -> None:
+    start.wait()
+    t0 = time.perf_counter()
+    _spin(n)
+    out.put(time.perf_counter() - t0)
+
+
 def control(n: int = 6_000_000) -> float:
-    """Speed-up of the bare cores: one loop alone vs the same loop in two processes at once."""
+    """Speed-up of the bare cores: one loop alone vs the same loop in two processes at once.
+
+    The two processes start first and then wait for one event, so that their start-up
+    (which the batch's own figure includes) is not part of this one.
+    """
     t0 = time.perf_counter()
     _spin(n)
     one = time.perf_counter() - t0
-    ctx = mp.get_context("spawn")
-    procs = [ctx.Process(target=_spin, args=(n,)) for _ in range(2)]
-    t0 = time.perf_counter()
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    start, out = ctx.Event(), ctx.Queue()
+    procs = [ctx.Process(target=_timed_spin, args=(n, start, out)) for _ in range(2)]
     for p in procs:
         p.start()
+    time.sleep(0.5)
+    start.set()
+    two = max(out.get(), out.get())  # twice the work, in parallel
     for p in procs:
         p.join()
-    two = time.perf_counter() - t0  # twice the work
     return 2.0 * one / two
 
 
@@ -69,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     goals = [g["goal"] for g in make_goals(args.goals)[3:]]
     load0 = os.getloadavg()[0]
     times: dict[int, list[float]] = {1: [], 2: []}
+    busy: dict[int, list[float]] = {1: [], 2: []}  # sum of the plans' own time_ms [s]
     controls: list[float] = []
     same = True
     ref: list[str] | None = None
@@ -78,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             out = pivotgait.plan_many(goals, workers=w, start=START)
             times[w].append(time.perf_counter() - t0)
+            busy[w].append(sum(o.time_ms for o in out if isinstance(o, pivotgait.Plan)) / 1e3)
             lines = [
                 json.dumps({k: v for k, v in o.to_dict().items() if k != "time_ms"})
                 if isinstance(o, pivotgait.Plan)
@@ -90,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     t1, t2 = statistics.median(times[1]), statistics.median(times[2])
     speed = t1 / t2
     ctl = statistics.median(controls)
+    eff = statistics.median(b / (2 * t) for b, t in zip(busy[2], times[2], strict=True))
+    slow = statistics.median(busy[2]) / statistics.median(busy[1])
     ok = sum(1 for line in (ref or []) if line.startswith("{"))
     m = machine()
     text = "\n".join(
@@ -101,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{m.get('Model name', platform.processor())}, {os.cpu_count()} CPUs, git {m.get('git', '?')}; load average {load0:.2f} at start.",
             "",
             f"{args.goals} random goals of `benchmarks/run.py` ({ok} planned, the rest reported as errors), "
-            "`pivotgait.plan_many(goals, workers=N)`, wall time including the workers' start-up, "
+            "`pivotgait.plan_many(goals, workers=N)`, wall time including the workers' start-up "
+            "(forked on Linux), "
             f"{args.repeats} alternating runs each (median).",
             "",
             "| workers | median s | runs s | speed-up |",
@@ -109,9 +128,13 @@ def main(argv: list[str] | None = None) -> int:
             f"| 1 | {t1:.2f} | {', '.join(f'{t:.2f}' for t in times[1])} | 1.00 |",
             f"| 2 | {t2:.2f} | {', '.join(f'{t:.2f}' for t in times[2])} | **{speed:.2f}** |",
             "",
-            f"Control (the same pure-Python loop, 1 process vs 2 at once): {ctl:.2f}x "
+            f"Control (the same pure-Python loop, 1 process vs 2 at once, start-up excluded): {ctl:.2f}x "
             f"(runs {', '.join(f'{c:.2f}' for c in controls)}); the batch reaches "
             f"{100 * speed / ctl:.0f} % of it.",
+            f"Scheduling efficiency with 2 workers (sum of the plans' own times / (2 x wall time), "
+            f"median): {100 * eff:.0f} %; the same plans took {slow:.2f}x as long in total when both "
+            "cores planned at once as when one did (the two vCPUs slow each other down; that, not the "
+            "batch machinery, is what keeps the speed-up below 2).",
             f"Plans with 2 workers identical to 1 worker (JSON without time_ms): {'yes' if same else 'NO'}.",
             "",
         ]

@@ -16,8 +16,9 @@ Two entry points:
   whole lines; running the same command again resumes, skipping the goals
   already in the file, so that no goal is lost or planned twice.
 
-Local workers are processes started with the ``spawn`` method (safe with
-threads, the same on every platform). Each worker gets its own pipe and at most
+Local workers are processes forked on Linux when the calling process runs no
+other thread (they start in milliseconds), spawned otherwise (safe with threads,
+the same on every platform). Each worker gets its own pipe and at most
 two goals at a time, so the parent always knows which goal a dead worker was
 planning. As with any ``spawn``-based pool, a script that calls
 :func:`plan_many` with ``workers > 1`` must guard its entry point with
@@ -38,6 +39,8 @@ import math
 import multiprocessing as mp
 import os
 import signal
+import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -219,10 +222,22 @@ class _Worker:
         self.conn.close()
 
 
+def _context() -> Any:
+    """``fork`` on Linux when this process runs no other Python thread, else ``spawn``.
+
+    A forked worker starts in milliseconds with pivotgait already imported (a spawned
+    one imports it again, about 0.25 s); forking a process that runs other threads
+    is unsafe, so then, and on other platforms, workers are spawned.
+    """
+    if sys.platform.startswith("linux") and threading.active_count() == 1:
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
+
+
 def _iter_local(
     tasks: Sequence[tuple[Any, Any]], workers: int, plan_fn: PlanFn, kwargs: Mapping[str, Any]
 ) -> Iterator[tuple[int, Outcome]]:
-    ctx = mp.get_context("spawn")
+    ctx = _context()
     pending: deque[int] = deque(range(len(tasks)))
     pool: list[_Worker] = []
     ok_exit = False
