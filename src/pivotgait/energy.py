@@ -31,6 +31,7 @@ closed form; it is computed by 32-point Gauss-Legendre quadrature.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -84,6 +85,11 @@ class SwingIntegrals:
 
 def swing_integrals(robot: Robot, *, variant: Variant = "solved") -> SwingIntegrals:
     """The time integrals of Eq. 24-25 for one single support of ``robot`` (Eq. 13-24)."""
+    return _swing_integrals(robot, variant)
+
+
+@functools.lru_cache(maxsize=64)
+def _swing_integrals(robot: Robot, variant: str) -> SwingIntegrals:
     if variant not in VARIANTS:
         from .errors import InputError
 
@@ -185,6 +191,19 @@ def swing_rho(L1: float, L2: float, u: float, *, robot: Robot, variant: Variant 
     return float(one[0])
 
 
+@functools.lru_cache(maxsize=64)
+def _gl_weights(robot: Robot, variant: str) -> tuple[FloatArray, FloatArray]:
+    """Eq. 24's ``a(t)``, ``b(t)`` at the 32 Gauss-Legendre nodes of ``[0, T]`` (read-only)."""
+    it = _swing_integrals(robot, variant)
+    T, tc = robot.t_single_s, robot.tc_s
+    t = 0.5 * T * (_GL_X + 1.0)
+    a = np.cosh(t / tc) - it.Q * np.sinh(t / tc)
+    b = it.P * np.sinh(t / tc)
+    a.flags.writeable = False
+    b.flags.writeable = False
+    return a, b
+
+
 def swing_rho_many(
     L1: FloatArray, L2: FloatArray, u: FloatArray, *, robot: Robot, variant: Variant = "solved"
 ) -> FloatArray:
@@ -193,11 +212,8 @@ def swing_rho_many(
     ``|p(t)|^2 = a^2 L1^2 + b^2 L2^2 + 2 a b L1 L2 cos u`` with ``a``, ``b`` of
     Eq. 24 (:func:`com_path`), integrated by 32-point Gauss-Legendre quadrature.
     """
-    it = swing_integrals(robot, variant=variant)
     T, tc = robot.t_single_s, robot.tc_s
-    t = 0.5 * T * (_GL_X + 1.0)
-    a = np.cosh(t / tc) - it.Q * np.sinh(t / tc)
-    b = it.P * np.sinh(t / tc)
+    a, b = _gl_weights(robot, variant)
     L1 = np.asarray(L1, dtype=float)[:, None]
     L2 = np.asarray(L2, dtype=float)[:, None]
     c = np.cos(np.asarray(u, dtype=float))[:, None]

@@ -26,6 +26,8 @@ Jacobian of Eq. 4 in closed form by one forward pass.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -79,8 +81,16 @@ def rollout(q0: ArrayLike, U: ArrayLike) -> FloatArray:
     U = np.atleast_2d(np.asarray(U, dtype=float))
     states = np.empty((U.shape[0] + 1, 5))
     states[0] = np.asarray(q0, dtype=float)
-    for k, u in enumerate(U):
-        states[k + 1] = step(states[k], u)
+    x, y, th, l1, l2 = states[0].tolist()
+    # Eq. 1 step by step (the same formulas as step(), on Python floats: no array per step)
+    for k, (ua, ub, ul1, ul2) in enumerate(U.tolist()):
+        l2n = l2 + ul2
+        x, y = (
+            x + l1 * math.cos(th) - l2n * math.cos(ub - th),
+            y + l1 * math.sin(th) + l2n * math.sin(ub - th),
+        )
+        th, l1, l2 = th + ua - ub, l1 + ul1, l2n
+        states[k + 1] = (x, y, th, l1, l2)
     return states
 
 

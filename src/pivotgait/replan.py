@@ -170,35 +170,38 @@ def goal_correction(
     clr = prob.robot.clearance_m
     tol = 1e-7
     fixed = (z <= prob.lb + tol) | (z >= prob.ub - tol)
-    lin_act = (prob.A_lin @ z - prob.b_lin) > -tol
-    clr_act = np.zeros(2 * prob.k, dtype=bool)
+    n_lin = prob.A_lin.shape[0]
+    # active rows of A = [goal; linear; clearance] (evaluate's constraint matrix)
+    act = np.zeros(3 + n_lin + 2 * prob.k, dtype=bool)
+    act[:3] = True
+    act[3 : 3 + n_lin] = (prob.A_lin @ z - prob.b_lin) > -tol
+    slack = np.empty(act.shape[0])
     it = 0
     prev = math.inf
-    n_lin = prob.A_lin.shape[0]
     while it < max_iter:
         it += 1
         r, A, _, _, _, gap = prob.evaluate(z)
-        J, Jg = A[:3], A[3 + n_lin :]
-        res = float(np.linalg.norm(r))
+        res = math.sqrt(float(r @ r))
         if it > 2 and res > 0.25 * prev:
             break  # no quadratic convergence: the active limits block the goal
         prev = res
-        clr_act |= gap - clr < 1e-6
-        lin_res = prob.b_lin - prob.A_lin @ z
-        lin_act |= lin_res < tol
-        if res < goal_tol and not np.any(gap < clr - 1e-12) and np.all(
-            lin_res > -1e-12
-        ):
+        lin_res = prob.b_lin - A[3 : 3 + n_lin] @ z
+        act[3 : 3 + n_lin] |= lin_res < tol
+        act[3 + n_lin :] |= gap - clr < 1e-6
+        if res < goal_tol and gap.min() >= clr - 1e-12 and (n_lin == 0 or lin_res.min() > -1e-12):
             break
-        C = np.vstack((J, prob.A_lin[lin_act], Jg[clr_act]))
-        e = np.concatenate((-r, lin_res[lin_act], (clr - gap)[clr_act] + 1e-9))
+        slack[:3] = -r
+        slack[3 : 3 + n_lin] = lin_res
+        slack[3 + n_lin :] = clr - gap + 1e-9
         free = ~fixed
-        Cf = C[:, free]
+        Cf = A[act][:, free]
+        e = slack[act]
         Mi = winv[free]
         S = (Cf * Mi) @ Cf.T
         # minimum-norm multipliers; the tiny ridge keeps redundant active rows solvable
         # (a Cholesky-sized solve where lstsq's SVD costs ten times more)
-        y = np.linalg.solve(S + (1e-12 * max(1.0, float(np.trace(S)))) * np.eye(S.shape[0]), e)
+        S[np.diag_indices_from(S)] += 1e-12 * max(1.0, float(np.trace(S)))
+        y = np.linalg.solve(S, e)
         z = z.copy()
         z[free] += Mi * (Cf.T @ y)
         hit = (z < prob.lb) | (z > prob.ub)
@@ -215,7 +218,7 @@ def goal_correction(
         status="solved" if ok else "infeasible",
         iterations=it,
         goal_error=viol["goal"],
-        objective=prob.objective_only(z),
+        objective=prob.merit_terms(z, clearance_m=clr)[0],
     )
 
 
