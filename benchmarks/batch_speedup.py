@@ -133,8 +133,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{100 * speed / ctl:.0f} % of it.",
             f"Scheduling efficiency with 2 workers (sum of the plans' own times / (2 x wall time), "
             f"median): {100 * eff:.0f} %; the same plans took {slow:.2f}x as long in total when both "
-            "cores planned at once as when one did (the two vCPUs slow each other down; that, not the "
-            "batch machinery, is what keeps the speed-up below 2).",
+            "cores planned at once as when one did"
+            + (
+                " (the two vCPUs slowed each other down: that, more than the batch machinery, "
+                "keeps the speed-up below 2)."
+                if slow > 1.05
+                else "."
+            ),
             f"Plans with 2 workers identical to 1 worker (JSON without time_ms): {'yes' if same else 'NO'}.",
             "",
         ]
