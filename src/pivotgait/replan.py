@@ -30,6 +30,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import daqp
 import numpy as np
 from numpy.typing import NDArray
 
@@ -138,9 +139,7 @@ def warm_start(plan: Plan, stance_index: int, prob: Problem) -> FloatArray | Non
     return np.clip(z, prob.lb, prob.ub)
 
 
-def goal_correction(
-    prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_tol: float = 1e-9
-) -> Solution:
+def goal_correction(prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_tol: float = 1e-9) -> Solution:
     """Move a feasible warm start to the new goal with the smallest change (Gauss-Newton).
 
     Each iteration solves ``min |d|_W  s.t.  J_goal d = -e`` with the limits that are
@@ -149,23 +148,90 @@ def goal_correction(
     metric of Eq. 27 (pivots in rad, lengths in ``length_scale_m``). This is the
     ``J^+ K_p e`` part of Fig. 4 with the limits held, without the null-space term:
     the rest of the current plan's shape is kept as much as the new goal allows.
+    When that active-set iteration fails, the same smallest change is sought by a
+    sequence of QPs (DAQP, the diagonal metric ``W``) with every limit as an
+    inequality, which also lets a limit go inactive again.
 
     Args:
         prob: the problem at a fixed k.
         z0: a warm start (the rest of the current plan).
-        max_iter: iteration cap.
+        max_iter: iteration cap (of each of the two iterations).
         goal_tol: goal residual at which the goal counts as reached [m, rad].
 
     Returns:
         A :class:`Solution`; ``success`` only when the goal is reached and every limit
         holds (the same test as the SQP solver's).
     """
+    first = _active_set_correction(prob, z0, max_iter=max_iter, goal_tol=goal_tol)
+    if first.success:
+        return first
+    second = _qp_correction(prob, z0, max_iter=max_iter, goal_tol=goal_tol)
+    second.iterations += first.iterations
+    return second
+
+
+def _metric(prob: Problem) -> FloatArray:
+    """Diagonal of ``W``: pivots and adjustments in rad, lengths in ``length_scale_m``."""
     o = prob.objective
     a, b = prob.n_p, prob.n_p + prob.n_lam
     w = np.ones(prob.n)
     w[a:b] = 1.0 / o.length_scale_m**2
     w[b:] = max(o.w_delta, 1e-3) / max(o.w_B, 1e-3)
-    winv = 1.0 / w
+    return w
+
+
+def _correction_result(prob: Problem, z: FloatArray, it: int, goal_tol: float) -> Solution:
+    viol = prob.violations(z)
+    ok = (
+        viol["goal"] <= max(goal_tol, 1e-7) and max(viol["clearance"], viol["linear"], viol["bounds"]) <= 1e-8
+    )
+    return Solution(
+        problem=prob,
+        z=z,
+        success=ok,
+        status="solved" if ok else "infeasible",
+        iterations=it,
+        goal_error=viol["goal"],
+        objective=prob.merit_terms(z, clearance_m=prob.robot.clearance_m)[0],
+    )
+
+
+def _qp_correction(prob: Problem, z0: FloatArray, *, max_iter: int, goal_tol: float) -> Solution:
+    """Smallest change in ``W`` to the goal with every limit an inequality: one QP per step."""
+    w = _metric(prob)
+    H = np.diag(w)
+    f = np.zeros(prob.n)
+    z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
+    n, n_lin = prob.n, prob.A_lin.shape[0]
+    clr = prob.robot.clearance_m + sqp_solver.CLEARANCE_MARGIN_M
+    sense = np.zeros(n + 3 + n_lin + 2 * prob.k, dtype=np.int32)
+    sense[n : n + 3] = 5  # the goal rows are equalities
+    lin_lo = np.full(n_lin, -1e30)
+    gap_hi = np.full(2 * prob.k, 1e30)
+    it = 0
+    prev = math.inf
+    while it < max_iter:
+        it += 1
+        r, A, _, _, _, gap = prob.evaluate(z)
+        res = math.sqrt(float(r @ r))
+        lin = A[3 : 3 + n_lin] @ z - prob.b_lin
+        if res < goal_tol and gap.min() >= clr - 1e-12 and (n_lin == 0 or lin.max() <= 1e-12):
+            break
+        if it > 2 and res > 0.25 * prev:
+            break  # no quadratic convergence
+        prev = res
+        bu = np.concatenate((prob.ub - z, -r, -lin, gap_hi))
+        bl = np.concatenate((prob.lb - z, -r, lin_lo, clr - gap))
+        d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        if flag < 0:
+            break
+        z = np.clip(z + d, prob.lb, prob.ub)
+    return _correction_result(prob, z, it, goal_tol)
+
+
+def _active_set_correction(prob: Problem, z0: FloatArray, *, max_iter: int, goal_tol: float) -> Solution:
+    """The active-set Gauss-Newton iteration of :func:`goal_correction`."""
+    winv = 1.0 / _metric(prob)
     z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
     clr = prob.robot.clearance_m
     tol = 1e-7
@@ -200,26 +266,14 @@ def goal_correction(
         S = (Cf * Mi) @ Cf.T
         # minimum-norm multipliers; the tiny ridge keeps redundant active rows solvable
         # (a Cholesky-sized solve where lstsq's SVD costs ten times more)
-        S[np.diag_indices_from(S)] += 1e-12 * max(1.0, float(np.trace(S)))
+        S.flat[:: S.shape[0] + 1] += 1e-12 * max(1.0, float(np.trace(S)))
         y = np.linalg.solve(S, e)
         z = z.copy()
         z[free] += Mi * (Cf.T @ y)
         hit = (z < prob.lb) | (z > prob.ub)
         z = np.clip(z, prob.lb, prob.ub)
         fixed |= hit
-    viol = prob.violations(z)
-    ok = viol["goal"] <= max(goal_tol, 1e-7) and max(
-        viol["clearance"], viol["linear"], viol["bounds"]
-    ) <= 1e-8
-    return Solution(
-        problem=prob,
-        z=z,
-        success=ok,
-        status="solved" if ok else "infeasible",
-        iterations=it,
-        goal_error=viol["goal"],
-        objective=prob.merit_terms(z, clearance_m=clr)[0],
-    )
+    return _correction_result(prob, z, it, goal_tol)
 
 
 def _solve(prob: Problem, method: str, z0: FloatArray) -> Solution:
@@ -287,14 +341,14 @@ def replan(
         raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
     fs_name = str(opts.get("final_stance", "parallel")) if final_stance is None else final_stance
     if fs_name not in FINAL_STANCES:
-        raise InputError(
-            f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}"
-        )
+        raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
     en = bool(opts.get("energy", True)) if energy is None else energy
     if not isinstance(en, (bool, np.bool_)):
         raise InputError(f"energy must be True or False, got {energy!r}")
-    if isinstance(max_distance_m, bool) or not isinstance(max_distance_m, (int, float)) or not (
-        math.isfinite(max_distance_m) and max_distance_m > 0
+    if (
+        isinstance(max_distance_m, bool)
+        or not isinstance(max_distance_m, (int, float))
+        or not (math.isfinite(max_distance_m) and max_distance_m > 0)
     ):
         raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
     fwd = bool(opts.get("forward", False)) if forward is None else bool(forward)
@@ -337,8 +391,7 @@ def replan(
     ]
     if k_lb > k_hi:
         raise InfeasibleError(
-            f"no plan within k_max = {k_hi} SoW: the goal needs at least {k_lb} SoW "
-            f"from stance {t}",
+            f"no plan within k_max = {k_hi} SoW: the goal needs at least {k_lb} SoW from stance {t}",
             tuple(attempts),
         )
     iterations = 0
@@ -351,8 +404,16 @@ def replan(
         ks.insert(0, shortcut)
     for k in ks:
         prob = StanceProblem(
-            yaw_offsets_rad=offsets, robot=rob, start=q0, goal=g_branch, k=k, objective=obj,
-            energy=bool(en), turn=turn_t, final_stance=stance, forward=fwd,
+            yaw_offsets_rad=offsets,
+            robot=rob,
+            start=q0,
+            goal=g_branch,
+            k=k,
+            objective=obj,
+            energy=bool(en),
+            turn=turn_t,
+            final_stance=stance,
+            forward=fwd,
         )
         runs: list[tuple[str, FloatArray]] = []
         zw = warm_start(plan, t, prob)
@@ -380,9 +441,7 @@ def replan(
             problems = result.check()
             problems += _stance_kept(result, left, right)
             if problems:
-                attempts.append(
-                    Attempt(k, "limit", sol.goal_error, "; ".join(str(v) for v in problems[:3]))
-                )
+                attempts.append(Attempt(k, "limit", sol.goal_error, "; ".join(str(v) for v in problems[:3])))
                 continue
             attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
             result.attempts = tuple(attempts)
