@@ -134,3 +134,26 @@ def test_replan_goal_came_closer(walk: pivotgait.Plan) -> None:
     new = replan(walk, 1, (float(x), float(y), float(th)))
     assert new.sow <= walk.sow - 1
     assert check_plan(new.to_dict(), walk.robot, start_feet=_feet(walk, 1)) == []
+
+
+def test_goal_correction_qp_fallback(walk: pivotgait.Plan, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the active-set iteration failing, the QP projection still moves the plan to the goal."""
+    import importlib
+
+    rm = importlib.import_module("pivotgait.replan")
+    from pivotgait.problem import Solution
+
+    def fails(prob: Problem, z0: np.ndarray, **_: object) -> Solution:
+        return Solution(problem=prob, z=z0, success=False, status="infeasible", iterations=1,
+                        goal_error=1.0, objective=0.0)  # fmt: skip
+
+    def no_sqp(*_: object, **__: object) -> None:
+        raise AssertionError("the SQP solver was not needed")
+
+    monkeypatch.setattr(rm, "_active_set_correction", fails)
+    monkeypatch.setattr(rm.sqp_solver, "solve", no_sqp)
+    goal = (walk.goal[0] + 0.05, walk.goal[1] - 0.03, walk.goal[2] + 0.05)
+    new = rm.replan(walk, 1, goal)
+    assert new.sow == walk.sow - 1
+    assert check_plan(new.to_dict(), walk.robot, start_feet=_feet(walk, 1)) == []
+    assert new.goal_error <= 1e-6
