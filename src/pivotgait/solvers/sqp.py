@@ -18,6 +18,11 @@ backtracking line search on an l1 merit function. When the goal rows cannot be
 met with the limits (too few SoW), the QP's soft goal rows absorb the
 violation; the residual then stalls and the solver reports ``"infeasible"``
 quickly instead of grinding.
+
+Cost per iteration: one compiled evaluation (:meth:`Problem.evaluate`), one or
+two DAQP solves warm-started from the last active set (an elastic step far from
+the goal rows goes straight to the elastic QP next time), and a few compiled
+merit evaluations; docs/design.md ("The two solvers") has the measured figures.
 """
 
 from __future__ import annotations
