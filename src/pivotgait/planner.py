@@ -150,8 +150,11 @@ def _solve_k(
     the long-stride guesses (:mod:`pivotgait.guess`, ``"stride"``); it continues
     once from the end of a solve that ran out of iterations with every limit
     already (nearly) met: at the fewest SoW the clearance tail of such a solve is
-    slow, and a fresh start finishes it. ``solve_fn`` replaces the SQP solver
-    (the baselines run this same search with their own solvers).
+    slow, and a fresh start finishes it. A near miss (closest try within
+    ``_TRUST_GATE``) is retried with a box trust region (``sqp.solve(trust=...)``),
+    a very near one (within ``_TIGHT_GATE``) also with a tighter region. ``solve_fn``
+    replaces the SQP solver (the baselines run this same search with their own
+    solvers; the trust-region retries are the SQP's own and are left out then).
 
     Returns:
         ``(the successful solution or None, every solution tried)``.
@@ -193,7 +196,7 @@ def _solve_k(
                 retries.append(("stride", False, _TRUST_TIGHT))
         for shape, backward, radius in retries:
             z0 = initial_guess(prob, shape=shape, backward=backward)
-            sol = sqp_solver.solve(prob, z0, trust=radius)
+            sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
             tried.append(sol)
             if sol.success:
                 return sol, tried
