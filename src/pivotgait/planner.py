@@ -48,6 +48,7 @@ __all__ = [
     "k_search",
     "make_plan",
     "plan",
+    "problems",
     "validate_start",
 ]
 
@@ -329,20 +330,10 @@ def plan(
             tuple(attempts),
         )
 
-    def make_problem(k: int) -> Problem:
-        return Problem(
-            robot=rob,
-            start=q0,
-            goal=g_branch,
-            k=k,
-            objective=obj,
-            energy=bool(energy),
-            turn=turn_t,
-            final_stance=stance,
-            forward=fwd,
-            turn_constraint=True,
-        )
-
+    make_problem = problems(
+        robot=rob, start=q0, goal=g_branch, objective=obj, energy=bool(energy), turn=turn_t,
+        final_stance=stance, forward=fwd,
+    )  # fmt: skip
     return k_search(
         make_problem,
         g,
@@ -354,6 +345,40 @@ def plan(
         k_min_eq5=k_eq5,
         t0=t0,
     )
+
+
+def problems(
+    *,
+    robot: Robot,
+    start: FloatArray,
+    goal: FloatArray,
+    objective: Objective,
+    energy: bool,
+    turn: Turn | None,
+    final_stance: FinalStance,
+    forward: bool,
+) -> Callable[[int], Problem]:
+    """The :class:`Problem` at each k of one planning task (what :func:`k_search` searches).
+
+    ``goal`` is on the heading branch already (:func:`heading_branch`); the
+    commanded turn, if any, is a first-stage limit (``turn_constraint=True``).
+    """
+
+    def at(k: int) -> Problem:
+        return Problem(
+            robot=robot,
+            start=start,
+            goal=goal,
+            k=k,
+            objective=objective,
+            energy=energy,
+            turn=turn,
+            final_stance=final_stance,
+            forward=forward,
+            turn_constraint=True,
+        )
+
+    return at
 
 
 def k_search(

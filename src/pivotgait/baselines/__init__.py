@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ..errors import Attempt, InputError
 from ..guess import initial_guess
 from ..plan import Plan
-from ..planner import DEFAULT_START, heading_branch, k_bounds, k_search, make_plan, validate_start
+from ..planner import DEFAULT_START, heading_branch, k_bounds, k_search, make_plan, problems, validate_start
 from ..problem import FinalStance, Objective, Problem, Solution, Turn
 from ..robot import Robot, get_robot
 
@@ -145,19 +145,10 @@ def plan_with(
     ]
     fwd = (turn is not None) if forward is None else bool(forward)
 
-    def make_problem(k: int) -> Problem:
-        return Problem(
-            robot=rob,
-            start=q0,
-            goal=g_branch,
-            k=k,
-            objective=obj,
-            energy=energy,
-            turn=turn,
-            final_stance=final_stance,
-            forward=fwd,
-        )
-
+    make_problem = problems(
+        robot=rob, start=q0, goal=g_branch, objective=obj, energy=energy, turn=turn,
+        final_stance=final_stance, forward=fwd,
+    )  # fmt: skip
     # the k search of pivotgait.plan itself, with this solver in place of the SQP
     result = k_search(
         make_problem,
