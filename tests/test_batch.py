@@ -252,3 +252,28 @@ def test_resume_after_killed_run(tmp_path: Path, how: str, workers: int, sig: in
         if "error" not in ln:
             assert _strip(ln) == {"index": ln["index"], "id": f"g{ln['index']}",
                                   **_strip(pivotgait.plan(tuple(gx)).to_dict())}
+
+
+def test_progress_bar_on_a_terminal_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A live bar on a terminal; in a log or a pipe, only the one summary line of the CLI."""
+    import contextlib
+    import io
+
+    from pivotgait.cli import main
+
+    g = tmp_path / "g.csv"
+    g.write_text("x,y,theta\n0.3,0.2,0\nabc,1,0\n")
+    err = io.StringIO()
+    monkeypatch.delenv("FORCE_COLOR", raising=False)
+    monkeypatch.setenv("TTY_COMPATIBLE", "0")
+    with contextlib.redirect_stderr(err):
+        code = main(["batch", str(g), "--out", str(tmp_path / "a.jsonl")])
+    assert code == 2  # a bad row
+    lines = [ln for ln in err.getvalue().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "1 bad input" in lines[0]
+    monkeypatch.setenv("FORCE_COLOR", "1")  # rich: behave as on a terminal
+    monkeypatch.delenv("TTY_COMPATIBLE")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        main(["batch", str(g), "--out", str(tmp_path / "b.jsonl")])
+    assert "planning" in err.getvalue()

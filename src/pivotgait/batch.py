@@ -422,11 +422,17 @@ def _normalise_goals(goals: Iterable[Any]) -> list[tuple[Any, Any]]:
 
 class _Progress:
     def __init__(self, total: int, *, enabled: bool, done: int = 0) -> None:
-        self.enabled = enabled and total > 0
         self.counts = {"ok": 0, "infeasible": 0, "input": 0, "crash": 0}
         self._p: Any = None
-        if self.enabled:
+        console: Any = None
+        if enabled and total > 0:
             from rich.console import Console
+
+            console = Console(stderr=True)
+        # a live bar on a terminal only: in a log or a pipe its frames would only repeat
+        # the summary line that follows
+        self.enabled = console is not None and console.is_terminal
+        if self.enabled:
             from rich.progress import (
                 BarColumn,
                 MofNCompleteColumn,
@@ -443,7 +449,7 @@ class _Progress:
                 TextColumn("{task.fields[counts]}"),
                 TimeElapsedColumn(),
                 TimeRemainingColumn(),
-                console=Console(stderr=True),
+                console=console,
                 transient=False,
             )
             self._task = self._p.add_task("plan", total=total, completed=done, counts=self._text())
