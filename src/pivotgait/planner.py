@@ -43,6 +43,7 @@ __all__ = [
     "DEFAULT_START",
     "METHODS",
     "SolveFn",
+    "check_options",
     "heading_branch",
     "k_bounds",
     "k_search",
@@ -86,6 +87,22 @@ def validate_start(start: FloatArray, robot: Robot) -> None:
             f"start l1 = {float(start[3])!r} m puts the parallel soles {gap:.4f} m apart; "
             f"valid: l1 >= sole_width_m + clearance_m = {robot.sole_width_m + robot.clearance_m:.4f} m"
         )
+
+
+def check_options(*, turn: Any, final_stance: Any, energy: Any, max_distance_m: Any) -> None:
+    """Raise :class:`InputError` for an option of :func:`plan` (or replanning) out of its range."""
+    if turn is not None and turn not in TURNS:
+        raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
+    if final_stance not in FINAL_STANCES:
+        raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
+    if not isinstance(energy, (bool, np.bool_)):
+        raise InputError(f"energy must be True or False, got {energy!r}")
+    if (
+        isinstance(max_distance_m, bool)
+        or not isinstance(max_distance_m, (int, float))
+        or not (math.isfinite(max_distance_m) and max_distance_m > 0)
+    ):
+        raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
 
 
 def heading_branch(theta0: float, theta_d: float, turn: Turn | None) -> float:
@@ -284,18 +301,7 @@ def plan(
     meth = "sqp" if method is None else method
     if meth not in METHODS:
         raise InputError(f"method {method!r} is unknown; valid: {', '.join(METHODS)}")
-    if turn is not None and turn not in TURNS:
-        raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
-    if final_stance not in FINAL_STANCES:
-        raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
-    if not isinstance(energy, (bool, np.bool_)):
-        raise InputError(f"energy must be True or False, got {energy!r}")
-    if (
-        isinstance(max_distance_m, bool)
-        or not isinstance(max_distance_m, (int, float))
-        or not (math.isfinite(max_distance_m) and max_distance_m > 0)
-    ):
-        raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
+    check_options(turn=turn, final_stance=final_stance, energy=energy, max_distance_m=max_distance_m)
     validate_start(q0, rob)
     dist = math.hypot(g[0] - q0[0], g[1] - q0[1])
     if dist > max_distance_m:
@@ -419,20 +425,17 @@ def k_search(
         InfeasibleError: no plan within ``k_hi`` SoW.
     """
     t_start = time.perf_counter() if t0 is None else t0
-    meth = method
     name = label or method
     g = np.asarray(goal, dtype=float)
-    k_eq5 = k_min_eq5
     attempts = list(attempts)
-    solve = _solver(meth, record=record, solve_fn=solve_fn)
-
+    solve = _solver(method, record=record, solve_fn=solve_fn)
     iterations = 0
     best_err = math.inf
     path: tuple[FloatArray, FloatArray] | None = None
     near_miss: tuple[Problem, float] | None = None
     for k in range(k_first, k_hi + 1):
         prob = make_problem(k)
-        sol, tried = _solve_k(prob, meth, record=record, path=path, solve_fn=solve_fn)
+        sol, tried = _solve_k(prob, method, record=record, path=path, solve_fn=solve_fn)
         iterations += sum(s.iterations for s in tried)
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
@@ -441,7 +444,7 @@ def k_search(
         if sol is None:
             worst = tried[-1]
             attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
-            near_miss = (prob, err_k) if meth != "paper" and err_k < _DOWN_GATE else None
+            near_miss = (prob, err_k) if method != "paper" and err_k < _DOWN_GATE else None
             continue
         if near_miss is not None and near_miss[0].k == k - 1:
             # k - 1 came close: try it once more from this plan's stance path squeezed
@@ -451,7 +454,7 @@ def k_search(
             iterations += z_low.iterations
             if z_low.success:
                 down = make_plan(
-                    low, z_low, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
+                    low, z_low, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_min_eq5
                 )
                 if not down.check():
                     attempts[-1] = Attempt(k - 1, "ok", down.goal_error, "solved from the k + 1 plan")
@@ -459,7 +462,7 @@ def k_search(
                     down.time_ms = (time.perf_counter() - t_start) * 1e3
                     return down
         result = make_plan(
-            prob, sol, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_eq5
+            prob, sol, g, method=name, iterations=iterations, attempts=attempts, k_min_eq5=k_min_eq5
         )
         problems = result.check()
         if problems:

@@ -39,7 +39,7 @@ from .footsteps import wrap_angle
 from .guess import initial_guess
 from .model import chain_from_inputs
 from .plan import GOAL_TOL, Plan
-from .planner import FINAL_STANCES, METHODS, TURNS, _numbers, heading_branch, k_bounds, make_plan
+from .planner import METHODS, _numbers, check_options, heading_branch, k_bounds, make_plan
 from .problem import FinalStance, Objective, Problem, Solution, Turn
 from .solvers import paper as paper_solver
 from .solvers import sqp as sqp_solver
@@ -337,20 +337,9 @@ def replan(
     meth = method if method is not None else (plan.method if plan.method in METHODS else "sqp")
     if meth not in METHODS:
         raise InputError(f"method {method!r} is unknown; valid: {', '.join(METHODS)}")
-    if turn is not None and turn not in TURNS:
-        raise InputError(f"turn {turn!r} is unknown; valid: cw, ccw or None")
     fs_name = str(opts.get("final_stance", "parallel")) if final_stance is None else final_stance
-    if fs_name not in FINAL_STANCES:
-        raise InputError(f"final_stance {final_stance!r} is unknown; valid: {', '.join(FINAL_STANCES)}")
     en = bool(opts.get("energy", True)) if energy is None else energy
-    if not isinstance(en, (bool, np.bool_)):
-        raise InputError(f"energy must be True or False, got {energy!r}")
-    if (
-        isinstance(max_distance_m, bool)
-        or not isinstance(max_distance_m, (int, float))
-        or not (math.isfinite(max_distance_m) and max_distance_m > 0)
-    ):
-        raise InputError(f"max_distance_m = {max_distance_m!r}; valid: a finite number > 0 [m]")
+    check_options(turn=turn, final_stance=fs_name, energy=en, max_distance_m=max_distance_m)
     fwd = bool(opts.get("forward", False)) if forward is None else bool(forward)
     q0 = np.asarray(plan.states[t], dtype=float).copy()
     left, right = plan.footsteps[2 * t], plan.footsteps[2 * t + 1]
