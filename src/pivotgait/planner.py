@@ -193,7 +193,7 @@ def _solve_k(
         if (
             method != "paper"
             and not sol.success
-            and sol.status == "max_iter"
+            and sol.status in ("max_iter", "stalled")
             and _nearly_feasible(prob, sol.z)
         ):
             tried.append(sol)
@@ -229,7 +229,7 @@ def _solver(method: str, *, record: bool, solve_fn: SolveFn | None) -> SolveFn:
     return lambda p, z: sqp_solver.solve(p, z, record=record)
 
 
-_TRUST_GATE = 0.5
+_TRUST_GATE = 0.2
 """A k whose closest try came this close to the goal [m, rad] is retried with a trust region."""
 
 _TRUST = 1.0

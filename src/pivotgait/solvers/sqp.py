@@ -38,7 +38,12 @@ from ..problem import Problem, Solution, _kernels
 FloatArray = NDArray[np.float64]
 
 _SENSE_EQ = 5
-STALL_ITERATIONS = 5
+STUCK_ITERATIONS = 3
+"""Consecutive iterations whose QP step the line search rejects outright (down to a step of
+1e-3) that end a solve as ``"stalled"``: the l1 merit does not move along the step, which
+happens where a sole pair's gap is nonsmooth (an axis or vertex tie the QP's linearisation
+does not see); iterating on would only creep."""
+STALL_ITERATIONS = 3
 """Iterations without a 10 % gain on the goal residual, with an elastic QP among them, that
 end a solve as infeasible."""
 CLEARANCE_MARGIN_M = 5e-6
@@ -81,12 +86,25 @@ def _merit(prob: Problem, z: FloatArray, nu: float, clr: float) -> tuple[float, 
 
 def _warm_sense(base: NDArray[np.int32], lam: FloatArray, n_eq_lo: int, n_eq_hi: int) -> NDArray[np.int32]:
     """DAQP sense flags that start the next QP from the last active set (ACTIVE, LOWER bits)."""
-    sense = base.copy()
     act = lam != 0.0
     act[n_eq_lo:n_eq_hi] = False  # the goal rows are equalities already
-    sense[act] |= 1
-    sense[act & (lam < 0.0)] |= 2
+    neg = lam < 0.0
+    neg &= act
+    sense = base | act.view(np.int8).astype(np.int32)
+    sense |= neg.view(np.int8).astype(np.int32) << 1
     return sense
+
+
+def _solve3(M: FloatArray, b: FloatArray) -> FloatArray:
+    """``M^-1 b`` for a symmetric positive definite 3 x 3 ``M`` (``J J'`` of the goal rows), by Cramer."""
+    a, bb, c = M[0, 0], M[0, 1], M[0, 2]
+    e, f, i = M[1, 1], M[1, 2], M[2, 2]
+    c0, c1, c2 = e * i - f * f, c * f - bb * i, bb * f - c * e
+    det = a * c0 + bb * c1 + c * c2
+    if not abs(det) > 1e-300:
+        return np.asarray(np.linalg.lstsq(M, b, rcond=None)[0], dtype=float)
+    inv = np.array([[c0, c1, c2], [c1, a * i - c * c, bb * c - a * f], [c2, bb * c - a * f, a * e - bb * bb]])
+    return np.asarray(inv @ b / det, dtype=float)
 
 
 def _qp(
@@ -138,11 +156,15 @@ def solve(
     clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
     n_lin = prob.A_lin.shape[0]
     stall = 0
+    stuck = 0
+    unstuck_tried = False
     soft_seen = False
     best_res = math.inf
     status = "max_iter"
     it = 0
-    lin_lo = np.full(n_lin, -_INF)
+    n_rows = n + 3 + n_lin + 2 * prob.k
+    bu_buf = np.full(n_rows, _INF)
+    bl_buf = np.full(n_rows, -_INF)
     sense = np.zeros(n + 3 + n_lin + 2 * prob.k, dtype=np.int32)
     sense[n : n + 3] = _SENSE_EQ
     sense_soft = sense.copy()
@@ -164,13 +186,19 @@ def solve(
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
         Hq = _make_pd(H)
-        lin_z = prob.A_lin @ z if n_lin else np.zeros(0)
-        lo, hi = prob.lb - z, prob.ub - z
+        # bounds of the QP rows [box; goal; linear; clearance], in reused buffers
+        bu, bl = bu_buf.copy(), bl_buf.copy()
+        np.subtract(prob.ub, z, out=bu[:n])
+        np.subtract(prob.lb, z, out=bl[:n])
         if trust is not None:
             # a box trust region [rad; lengths in length_scale_m], within the bounds
-            lo, hi = np.maximum(lo, -radius * tscale), np.minimum(hi, radius * tscale)
-        bu = np.concatenate((hi, -r, prob.b_lin - lin_z, np.full(2 * prob.k, _INF)))
-        bl = np.concatenate((lo, -r, lin_lo, clr - gap))
+            np.minimum(bu[:n], radius * tscale, out=bu[:n])
+            np.maximum(bl[:n], -radius * tscale, out=bl[:n])
+        np.negative(r, out=bu[n : n + 3])
+        bl[n : n + 3] = bu[n : n + 3]
+        if n_lin:
+            np.subtract(prob.b_lin, prob.A_lin @ z, out=bu[n + 3 : n + 3 + n_lin])
+        np.subtract(clr, gap, out=bl[n + 3 + n_lin :])
         flag = -10
         if elastic_next:
             pass  # the last elastic step left the goal rows far from met: no hard QP this time
@@ -196,17 +224,20 @@ def solve(
                 status = "infeasible"
                 break
         Jr = A[:3]
-        res = float(np.linalg.norm(r))
+        res = math.sqrt(float(r @ r))
         # after an elastic step that met less than half of the goal rows' linear model, the
         # next QP is most likely infeasible too: go straight to the elastic one
-        elastic_next = soft_violated and float(np.linalg.norm(r + Jr @ d)) > 0.5 * res
+        r_lin = r + Jr @ d
+        elastic_next = soft_violated and math.sqrt(float(r_lin @ r_lin)) > 0.5 * res
         # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
         mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
         warm = None if soft_violated else _warm_sense(sense, lam, n, n + 3)
         warm_soft = _warm_sense(sense_soft, lam, n, n + 3) if soft_violated else None
-        lam_abs = float(np.abs(lam[n:]).max()) if lam.size > n else 0.0
-        if not soft_violated:
-            nu = max(nu, 1.5 * lam_abs + 1.0)
+        if not soft_violated and lam.size > n:
+            lam_rows = lam[n:]
+            nu = max(nu, 1.5 * max(float(lam_rows.max()), -float(lam_rows.min())) + 1.0)
+        elif not soft_violated:
+            nu = max(nu, 1.0)
         # line search on the l1 merit, with a second-order correction of the goal rows
         # against the Maratos effect (a full step that the goal's curvature would reject)
         if cached is not None and cached[0] is z:
@@ -225,8 +256,8 @@ def solve(
             accepted = inf_t < infeas0
         if not accepted and not soft_violated:
             r_t = prob.goal_error_vector(zt)
-            soc = -Jr.T @ np.linalg.solve(Jr @ Jr.T, r_t)
-            zs = np.clip(zt + soc, prob.lb, prob.ub)
+            soc = -Jr.T @ _solve3(Jr @ Jr.T, r_t)
+            zs = np.minimum(np.maximum(zt + soc, prob.lb), prob.ub)
             phis, inf_s, _ = _merit(prob, zs, nu, clr)
             if phis <= phi0 + 1e-4 * min(pred, 0.0):
                 zt, accepted = zs, True
@@ -238,15 +269,26 @@ def solve(
             phi, inf_t, _ = _merit(prob, zt, nu, clr)
             last = (zt, phi, inf_t)
             accepted = phi <= phi0 + 1e-4 * alpha * min(pred, 0.0)
-        step = float(np.abs(zt - z).max())
+        stuck = stuck + 1 if not accepted and not soft_violated else 0
+        dz = zt - z
+        step = max(float(dz.max()), -float(dz.min()))
         if trust is not None:
             full = accepted and alpha == 1.0
             radius = min(4.0 * trust, 2.0 * radius) if full else max(0.05, 0.5 * radius)
-        z = np.clip(zt, prob.lb, prob.ub)
+        z = np.minimum(np.maximum(zt, prob.lb), prob.ub)
         cached = None
-        if accepted and last is not None and last[0] is zt and np.array_equal(z, zt):
+        if accepted and last is not None and last[0] is zt and not (z != zt).any():
             # (V, infeasibility) at the new point, reused as phi0 next iteration
             cached = (z, last[1] - nu * last[2], last[2])
+        if stuck >= STUCK_ITERATIONS:
+            if unstuck_tried:
+                status = "stalled"
+                break
+            # first time: forget the separating axes (the QP then linearises each pair's
+            # largest gap afresh) and go on
+            unstuck_tried = True
+            axis.fill(-1)
+            stuck = 0
         # stall detection for an unreachable goal at this k: a window of iterations with a
         # QP that could not meet the goal rows and no 10 % gain on the best residual
         if res < 0.9 * best_res:
