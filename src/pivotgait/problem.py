@@ -518,7 +518,8 @@ class Solution:
         problem: the problem solved.
         z: the decision vector found (``(p, lam, delta)``).
         success: the goal is reached within ``goal_tol`` and every limit holds.
-        status: ``"solved"``, ``"infeasible"``, ``"max_iter"`` or ``"limit"``.
+        status: ``"solved"``, ``"infeasible"``, ``"max_iter"``, ``"stalled"`` (the SQP's line
+            search stuck, see ``solvers.sqp.STUCK_ITERATIONS``) or ``"limit"``.
         iterations: iterations used.
         goal_error: ``|goal residual|`` [m, rad mixed norm].
         objective: value of V at ``z``.

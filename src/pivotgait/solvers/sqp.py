@@ -40,12 +40,15 @@ FloatArray = NDArray[np.float64]
 _SENSE_EQ = 5
 STUCK_ITERATIONS = 3
 """Consecutive iterations whose QP step the line search rejects outright (down to a step of
-1e-3) that end a solve as ``"stalled"``: the l1 merit does not move along the step, which
-happens where a sole pair's gap is nonsmooth (an axis or vertex tie the QP's linearisation
-does not see); iterating on would only creep."""
+1e-3). The l1 merit does not move along the step where a sole pair's gap is nonsmooth (an
+axis or vertex tie that the QP's linearisation does not see). The first time, the solver
+forgets its separating axes and goes on; the second time, the solve ends as ``"stalled"``
+(iterating on would only creep: before this rule such solves crept to the iteration cap)."""
 STALL_ITERATIONS = 3
-"""Iterations without a 10 % gain on the goal residual, with an elastic QP among them, that
+"""Iterations without a 20 % gain on the goal residual, with an elastic QP among them, that
 end a solve as infeasible."""
+STALL_GAIN = 0.8
+"""A residual below this fraction of the best so far counts as a gain for the stall window."""
 CLEARANCE_MARGIN_M = 5e-6
 """The solver keeps the soles this much farther apart than the profile's clearance [m]."""
 _SENSE_EQ_SOFT = 5 + 8
@@ -290,8 +293,8 @@ def solve(
             axis.fill(-1)
             stuck = 0
         # stall detection for an unreachable goal at this k: a window of iterations with a
-        # QP that could not meet the goal rows and no 10 % gain on the best residual
-        if res < 0.9 * best_res:
+        # QP that could not meet the goal rows and no 20 % gain on the best residual
+        if res < STALL_GAIN * best_res:
             best_res = res
             stall = 0
             soft_seen = soft_violated
