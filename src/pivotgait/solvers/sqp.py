@@ -51,6 +51,8 @@ STALL_GAIN = 0.8
 """A residual below this fraction of the best so far counts as a gain for the stall window."""
 CLEARANCE_MARGIN_M = 5e-6
 """The solver keeps the soles this much farther apart than the profile's clearance [m]."""
+_SMALL_TRUST = 0.1
+"""Below this trust radius a step cut by the region does not count toward the stall window."""
 _SENSE_EQ_SOFT = 5 + 8
 _DAQP_INFEASIBLE = -1
 _INF = 1e30
@@ -275,6 +277,10 @@ def solve(
         stuck = stuck + 1 if not accepted and not soft_violated else 0
         dz = zt - z
         step = max(float(dz.max()), -float(dz.min()))
+        # a step cut short by a small trust region is no evidence of an unreachable goal
+        boxed = (
+            trust is not None and radius < _SMALL_TRUST and float(np.abs(d / tscale).max()) >= 0.99 * radius
+        )
         if trust is not None:
             full = accepted and alpha == 1.0
             radius = min(4.0 * trust, 2.0 * radius) if full else max(0.05, 0.5 * radius)
@@ -298,7 +304,7 @@ def solve(
             best_res = res
             stall = 0
             soft_seen = soft_violated
-        else:
+        elif not boxed:
             stall += 1
             soft_seen = soft_seen or soft_violated
             if soft_seen and stall >= STALL_ITERATIONS:
