@@ -83,17 +83,14 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
         mid -= 2 * math.pi
     if prob.turn == "ccw" and mid < th0:
         mid += 2 * math.pi
-    sig = np.empty(k + 1)
-    centres = np.empty((k + 1, 2))
-    for t in range(k + 1):
-        if t <= t1:
-            sig[t] = th0 + (mid - th0) * t / t1
-        elif t <= t2:
-            sig[t] = mid
-        else:
-            sig[t] = mid + (thd - mid) * (t - t2) / max(1, k - t2)
-        f = np.clip((t - t1 / 2) / max(1e-9, (t2 + (k - t2) / 2) - t1 / 2), 0.0, 1.0)
-        centres[t] = c0 + f * dvec
+    t = np.arange(k + 1, dtype=float)
+    sig = np.where(
+        t <= t1,
+        th0 + (mid - th0) * t / t1,
+        np.where(t <= t2, mid, mid + (thd - mid) * (t - t2) / max(1, k - t2)),
+    )
+    f = np.clip((t - t1 / 2) / max(1e-9, (t2 + (k - t2) / 2) - t1 / 2), 0.0, 1.0)
+    centres = c0[None, :] + f[:, None] * dvec[None, :]
     return centres, sig
 
 
@@ -142,10 +139,9 @@ def initial_guess(
     feet = np.empty((2 * k + 2, 2))
     feet[0] = (x0, y0)
     feet[1] = (x0 + l10 * math.cos(th0), y0 + l10 * math.sin(th0))
-    for t in range(1, k + 1):
-        e = np.array([math.cos(sig[t]), math.sin(sig[t])])
-        feet[2 * t] = centres[t] - 0.5 * l_mid * e
-        feet[2 * t + 1] = centres[t] + 0.5 * l_mid * e
+    half = 0.5 * l_mid * np.column_stack((np.cos(sig[1:]), np.sin(sig[1:])))
+    feet[2::2] = centres[1:] - half
+    feet[3::2] = centres[1:] + half
     feet[2 * k] = prob.goal[:2]
     # segment angles (left -> right) and lengths from the footsteps
     seg = np.diff(feet, axis=0)
@@ -154,11 +150,11 @@ def initial_guess(
     vec = seg * sign[:, None]
     lam_all = np.hypot(vec[:, 0], vec[:, 1])
     ang = np.arctan2(vec[:, 1], vec[:, 0])
-    sigma = np.empty(2 * k + 1)
-    sigma[0] = th0
-    for j in range(1, 2 * k + 1):
-        sigma[j] = sigma[j - 1] + wrap_angle(ang[j] - sigma[j - 1])
-    w = np.diff(sigma)
+    # sigma_j = sigma_{j-1} + wrap(ang_j - sigma_{j-1}) from sigma_0 = theta_0: the
+    # wrapped increments of the angle sequence, summed
+    ang[0] = th0
+    inc = np.diff(ang)
+    w = math.pi - np.remainder(math.pi - inc, 2.0 * math.pi)  # wrapped into (-pi, pi]
     p = sign[1:] * w
     z = np.zeros(prob.n)
     z[: prob.n_p] = p

@@ -1,0 +1,73 @@
+"""Initial guesses: inside the bounds, and the chain they encode lands where the guess put the feet."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pivotgait.guess import initial_guess, stance_length, stance_path
+from pivotgait.problem import Problem
+from pivotgait.robot import HRP2
+
+SHAPES = [("line", False), ("turn", False), ("turn", True), ("stride", False), ("stride", True)]
+
+
+def _prob(goal, k, turn=None, theta0=0.0):
+    start = np.array([0.0, 0.0, theta0, 0.19, 0.19])
+    return Problem(robot=HRP2, start=start, goal=np.asarray(goal), k=k, turn=turn)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    x=st.floats(-3, 3),
+    y=st.floats(-3, 3),
+    th=st.floats(-math.pi, math.pi),
+    k=st.integers(1, 12),
+    shape=st.sampled_from(SHAPES),
+)
+def test_guess_is_inside_the_bounds(x, y, th, k, shape):
+    prob = _prob((x, y, th), k)
+    z = initial_guess(prob, shape=shape[0], backward=shape[1])
+    assert z.shape == (prob.n,)
+    assert np.all(z >= prob.lb) and np.all(z <= prob.ub)
+
+
+@pytest.mark.parametrize(
+    "goal", [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.1, 1.0, 0.2), (-0.1, 0.8, -0.3), (0.0, 1.2, 0.6)]
+)
+def test_line_guess_reaches_the_goal_foot(goal):
+    """A short walk (the robot faces theta + pi/2) in 10 SoW needs no clipping: the chain's
+    last left foot is the goal, and every stance is l_d wide, as the guess put its feet."""
+    prob = _prob(goal, 10)
+    z = initial_guess(prob, shape="line")
+    feet = prob.chain(z).feet
+    assert feet[-2] == pytest.approx(prob.goal[:2], abs=1e-9)
+    # the same walk turned by 3.1 rad: segment angles cross +-pi on the way
+    c, s = math.cos(3.1), math.sin(3.1)
+    turned = (c * goal[0] - s * goal[1], s * goal[0] + c * goal[1], goal[2] + 3.1)
+    prob_t = _prob(turned, 10, theta0=3.1)
+    feet_t = prob_t.chain(initial_guess(prob_t, shape="line")).feet
+    assert feet_t[-2] == pytest.approx(prob_t.goal[:2], abs=1e-9)
+    widths = np.linalg.norm(feet[3:-2:2] - feet[2:-2:2], axis=1)
+    assert widths == pytest.approx(np.full(prob.k - 1, stance_length(prob, "line")), abs=1e-9)
+
+
+def test_path_guess_resamples_an_earlier_stance_path():
+    """The "path" guess at k from a stance path at k - 1 keeps its first and last stance."""
+    low = _prob((1.5, 0.5, 0.3), 5)
+    z_low = initial_guess(low, shape="line")
+    path = stance_path(low, z_low)
+    prob = _prob((1.5, 0.5, 0.3), 6)
+    z = initial_guess(prob, shape="path", path=path)
+    centres, sig = stance_path(prob, z)
+    assert centres[0] == pytest.approx(path[0][0], abs=1e-9)
+    assert sig[0] == pytest.approx(path[1][0], abs=1e-9)
+
+
+def test_stride_stances_are_longer():
+    prob = _prob((2.0, 0.0, 0.0), 6)
+    assert stance_length(prob, "stride") > stance_length(prob, "line")
