@@ -146,3 +146,68 @@ def test_planner_without_the_compiled_kernels(monkeypatch):
         assert independent_check(fallback.to_dict(), HRP2) == []
         assert fallback.sow == ref.sow
         assert fallback.solution.objective == pytest.approx(ref.solution.objective, rel=1e-6)
+
+
+@needs_kernels
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 40), m=st.integers(0, 60), seed=st.integers(0, 2**31 - 1))
+def test_qp_transform_factors_and_substitutes(n, m, seed):
+    """``qp_transform``: L L' = H, M L' = [I; A], L f = g; ``back_subst``: L' d = y."""
+    kern = problem_mod._kernels
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((n, n))
+    H = X @ X.T + 0.1 * np.eye(n)
+    A = rng.standard_normal((m, n))
+    g = rng.standard_normal(n)
+    L, M, f = np.empty((n, n)), np.empty((n + m, n)), np.empty(n)
+    assert kern.qp_transform(H, A, g, L, M, f) == 0
+    assert np.allclose(np.triu(L, 1), 0.0)
+    assert L @ L.T == pytest.approx(H, abs=1e-9 * max(1.0, np.abs(H).max()))
+    assert M @ L.T == pytest.approx(np.vstack((np.eye(n), A)), abs=1e-8)
+    assert L @ f == pytest.approx(g, abs=1e-9)
+    y = rng.standard_normal(n)
+    d = np.empty(n)
+    kern.back_subst(L, y, d)
+    assert L.T @ d == pytest.approx(y, abs=1e-8)
+
+
+@needs_kernels
+def test_qp_transform_reports_an_indefinite_matrix():
+    H = np.diag([1.0, -1.0])
+    out = np.empty((2, 2)), np.empty((2, 2)), np.empty(2)
+    assert problem_mod._kernels.qp_transform(H, np.zeros((0, 2)), np.ones(2), *out) == 1
+
+
+@needs_kernels
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), soft=st.booleans())
+def test_factored_qp_equals_the_direct_qp(seed, soft):
+    """The SQP's QP handed to DAQP factored gives the step and multipliers of the direct QP."""
+    from pivotgait.solvers import sqp
+
+    rng = np.random.default_rng(seed)
+    prob = Problem(
+        robot=HRP2,
+        start=np.array([0.0, 0.0, 0.0, 0.19, 0.19]),
+        goal=np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-3, 3)]),
+        k=int(rng.integers(2, 8)),
+    )
+    z = initial_guess(prob, shape=str(rng.choice(["line", "turn"])))
+    r, A, _, g, H, gap = prob.evaluate(z)
+    Hq = sqp._make_pd(H)
+    n, n_lin = prob.n, prob.A_lin.shape[0]
+    bu = np.concatenate((prob.ub - z, -r, prob.b_lin - prob.A_lin @ z, np.full(2 * prob.k, 1e30)))
+    bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -1e30), 0.0101 - gap))
+    sense = np.zeros(bu.shape[0], dtype=np.int32)
+    sense[n : n + 3] = 13 if soft else 5
+    if soft:
+        sense[n + 3 + n_lin :] = 8
+    direct = sqp._QP.__new__(sqp._QP)
+    direct.H, direct.g, direct.A, direct.L = Hq, g, A, None
+    d0, f0, lam0 = direct.solve(bu, bl, sense)
+    d1, f1, lam1 = sqp._QP(Hq, g, A).solve(bu, bl, sense)
+    assert (f0 >= 0) == (f1 >= 0)
+    if f0 >= 0:
+        scale = max(1.0, float(np.abs(d0).max()))
+        assert d1 == pytest.approx(d0, abs=1e-6 * scale)
+        assert lam1 == pytest.approx(lam0, abs=1e-6 * max(1.0, float(np.abs(lam0).max())))

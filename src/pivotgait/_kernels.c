@@ -464,12 +464,123 @@ done:
     return ret;
 }
 
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define PG_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PG_CLONES
+#endif
+
+/* X <- L^-1 X for a row-major lower-triangular L (n x n) and X (n x R) with R right-hand sides
+ * in its contiguous dimension: each update is an axpy over the R columns, which the compiler
+ * vectorises (AVX2 where the CPU has it, chosen at run time). The transform below spends its
+ * time here. */
+PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int R) {
+    for (int i = 0; i < n; i++) {
+        double *Xi = X + (size_t)i * R;
+        const double *Li = L + (size_t)i * n;
+        for (int j = 0; j < i; j++) {
+            const double l = Li[j];
+            if (l == 0.0) continue;
+            const double *Xj = X + (size_t)j * R;
+            for (int r = 0; r < R; r++) Xi[r] -= l * Xj[r];
+        }
+        const double inv = 1.0 / Li[i];
+        for (int r = 0; r < R; r++) Xi[r] *= inv;
+    }
+}
+
+/* qp_transform(H, A, g, L, M, f) -> 0 | 1: with H = L L' (Cholesky; 1 = not positive
+ * definite), M = [I; A] L^-T and f = L^-1 g, so that the QP
+ *     min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu
+ * is, in y = L' d, min 1/2 y'y + f'y s.t. bl <= M y <= bu (solvers/sqp.py). */
+static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
+    (void)self;
+    Py_buffer bH, bA, bg, bL, bM, bf;
+    if (!PyArg_ParseTuple(args, "y*y*y*w*w*w*", &bH, &bA, &bg, &bL, &bM, &bf)) return NULL;
+    PyObject *ret = NULL;
+    double *X = NULL;
+    int n = (int)(bg.len / (Py_ssize_t)sizeof(double));
+    int m = n > 0 ? (int)(bA.len / ((Py_ssize_t)sizeof(double) * n)) : 0;
+    if (n <= 0 || bH.len != (Py_ssize_t)sizeof(double) * n * n || bL.len != bH.len ||
+        bA.len != (Py_ssize_t)sizeof(double) * m * n || bM.len != (Py_ssize_t)sizeof(double) * (n + m) * n ||
+        bf.len != bg.len) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.qp_transform: inconsistent shapes");
+        goto done;
+    }
+    const double *H = (const double *)bH.buf, *A = (const double *)bA.buf, *g = (const double *)bg.buf;
+    double *L = (double *)bL.buf, *M = (double *)bM.buf, *f = (double *)bf.buf;
+    memcpy(L, H, (size_t)n * n * sizeof(double));
+    if (cholesky_fails(L, n)) {
+        ret = PyLong_FromLong(1);
+        goto done;
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0.0;
+    /* X = [I, A', g] (n x (n + m + 1)), solved in place, then M = X[:, :n+m]' and f = X[:, -1] */
+    int R = n + m + 1;
+    X = (double *)malloc((size_t)n * R * sizeof(double) + 1);
+    if (!X) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (int i = 0; i < n; i++) {
+        double *Xi = X + (size_t)i * R;
+        for (int r = 0; r < n; r++) Xi[r] = (r == i) ? 1.0 : 0.0;
+        for (int r = 0; r < m; r++) Xi[n + r] = A[(size_t)r * n + i];
+        Xi[n + m] = g[i];
+    }
+    forward_subst_many(L, X, n, R);
+    for (int r = 0; r < n + m; r++)
+        for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
+    for (int i = 0; i < n; i++) f[i] = X[(size_t)i * R + n + m];
+    ret = PyLong_FromLong(0);
+done:
+    free(X);
+    PyBuffer_Release(&bH);
+    PyBuffer_Release(&bA);
+    PyBuffer_Release(&bg);
+    PyBuffer_Release(&bL);
+    PyBuffer_Release(&bM);
+    PyBuffer_Release(&bf);
+    return ret;
+}
+
+/* back_subst(L, y, d): d = L^-T y for a row-major lower-triangular L (the step from y = L' d) */
+static PyObject *py_back_subst(PyObject *self, PyObject *args) {
+    (void)self;
+    Py_buffer bL, by, bd;
+    if (!PyArg_ParseTuple(args, "y*y*w*", &bL, &by, &bd)) return NULL;
+    PyObject *ret = NULL;
+    int n = (int)(by.len / (Py_ssize_t)sizeof(double));
+    if (bL.len != (Py_ssize_t)sizeof(double) * n * n || bd.len != by.len) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.back_subst: inconsistent shapes");
+        goto done;
+    }
+    const double *L = (const double *)bL.buf, *y = (const double *)by.buf;
+    double *d = (double *)bd.buf;
+    for (int i = n - 1; i >= 0; i--) {
+        double s = y[i];
+        for (int j = i + 1; j < n; j++) s -= L[(size_t)j * n + i] * d[j];
+        d[i] = s / L[(size_t)i * n + i];
+    }
+    Py_INCREF(Py_None);
+    ret = Py_None;
+done:
+    PyBuffer_Release(&bL);
+    PyBuffer_Release(&by);
+    PyBuffer_Release(&bd);
+    return ret;
+}
+
 static PyMethodDef methods[] = {
     {"evaluate", py_evaluate, METH_VARARGS,
      "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap, axis) -> V"},
     {"merit", py_merit, METH_VARARGS,
      "merit(n2, z, params, p_desired, Ly, yaw_const, A_lin, b_lin, clearance) -> (V, infeas, |r|, min gap, max lin)"},
     {"make_pd", py_make_pd, METH_VARARGS, "make_pd(H, out, floor) -> tau (out = sym(H) + tau I, positive definite)"},
+    {"qp_transform", py_qp_transform, METH_VARARGS,
+     "qp_transform(H, A, g, L, M, f) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; 1: H not PD)"},
+    {"back_subst", py_back_subst, METH_VARARGS, "back_subst(L, y, d): d = L^-T y"},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels",

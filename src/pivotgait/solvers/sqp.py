@@ -112,12 +112,50 @@ def _solve3(M: FloatArray, b: FloatArray) -> FloatArray:
     return np.asarray(inv @ b / det, dtype=float)
 
 
-def _qp(
-    Hq: FloatArray, g: FloatArray, A: FloatArray, bu: FloatArray, bl: FloatArray, sense: NDArray[np.int32]
-) -> tuple[FloatArray, int, FloatArray]:
-    """One DAQP solve; ``(d, flag, lam)``."""
-    d, _, flag, info = daqp.solve(Hq, g, A, bu, bl, sense)
-    return d, int(flag), np.asarray(info["lam"], dtype=float)
+class _QP:
+    """The QP of one iteration, ``min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu``, for DAQP.
+
+    With the compiled kernels the QP is handed over factored: ``H = L L'``, ``y = L' d``,
+    ``min 1/2 y'y + f'y  s.t.  bl <= M y <= bu`` with ``M = [I; A] L^-T`` and ``f = L^-1 g``
+    (``_kernels.qp_transform``, vectorised). Same constraint rows in the same order, so the
+    multipliers and DAQP's warm-start flags are those of the original QP. DAQP's own setup
+    factors a dense ``H`` in scalar loops; given the identity it skips that, and the
+    transform is done once per iteration for the up to three QPs (warm, cold, elastic) an
+    iteration may solve: the QP time per plan about halves (docs/design.md, "Speed").
+    """
+
+    __slots__ = ("A", "H", "L", "M", "f", "g")
+
+    def __init__(self, H: FloatArray, g: FloatArray, A: FloatArray) -> None:
+        self.H, self.g, self.A = H, g, A
+        self.L: FloatArray | None = None
+        if _kernels is not None and FACTORED:
+            n = g.shape[0]
+            L = np.empty((n, n))
+            M = np.empty((n + A.shape[0], n))
+            f = np.empty(n)
+            if _kernels.qp_transform(H, np.ascontiguousarray(A), np.ascontiguousarray(g), L, M, f) == 0:
+                self.L, self.M, self.f = L, M, f
+
+    def solve(
+        self, bu: FloatArray, bl: FloatArray, sense: NDArray[np.int32]
+    ) -> tuple[FloatArray, int, FloatArray]:
+        """One DAQP solve; ``(d, flag, lam)``."""
+        if self.L is None or _kernels is None:
+            d, _, flag, info = daqp.solve(self.H, self.g, self.A, bu, bl, sense)
+            return d, int(flag), np.asarray(info["lam"], dtype=float)
+        n = self.f.shape[0]
+        y, _, flag, info = daqp.solve(_eye(n), self.f, self.M, bu, bl, sense)
+        d = np.empty(n)
+        _kernels.back_subst(self.L, np.ascontiguousarray(y, dtype=float), d)
+        return d, int(flag), np.asarray(info["lam"], dtype=float)
+
+
+FACTORED = True
+"""Hand DAQP the factored QP (see :class:`_QP`) when the compiled kernels are built."""
+
+def _eye(n: int) -> FloatArray:
+    return np.eye(n)  # fresh each call: DAQP takes its arguments as writable buffers
 
 
 def solve(
@@ -190,7 +228,7 @@ def solve(
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
-        Hq = _make_pd(H)
+        qp = _QP(_make_pd(H), g, A)
         # bounds of the QP rows [box; goal; linear; clearance], in reused buffers
         bu, bl = bu_buf.copy(), bl_buf.copy()
         np.subtract(prob.ub, z, out=bu[:n])
@@ -210,20 +248,20 @@ def solve(
         elif warm is not None:
             # warm start from the last active set; a cold start decides only when the warm
             # start itself failed (an infeasible QP is infeasible from any working set)
-            d, flag, lam = _qp(Hq, g, A, bu, bl, warm)
+            d, flag, lam = qp.solve(bu, bl, warm)
         if flag < 0 and flag != _DAQP_INFEASIBLE and not elastic_next:
-            d, flag, lam = _qp(Hq, g, A, bu, bl, sense)
+            d, flag, lam = qp.solve(bu, bl, sense)
         soft_violated = False
         if flag < 0:
             # the goal cannot be met by this step within the limits: elastic goal rows
             if warm_soft is not None:
-                d, flag, lam = _qp(Hq, g, A, bu, bl, warm_soft)
+                d, flag, lam = qp.solve(bu, bl, warm_soft)
             if flag < 0:
-                d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
+                d, flag, lam = qp.solve(bu, bl, sense_soft)
             if flag < 0 and trust is not None:
                 # the trust region leaves no room to meet the linear rows: the full box once
                 bu[:n], bl[:n] = prob.ub - z, prob.lb - z
-                d, flag, lam = _qp(Hq, g, A, bu, bl, sense_soft)
+                d, flag, lam = qp.solve(bu, bl, sense_soft)
             soft_violated = True
             if flag < 0:
                 status = "infeasible"
