@@ -168,10 +168,9 @@ def _solve_k(
     the long-stride guesses (:mod:`pivotgait.guess`, ``"stride"``); it continues
     once from the end of a solve that ran out of iterations with every limit
     already (nearly) met: at the fewest SoW the clearance tail of such a solve is
-    slow, and a fresh start finishes it. A near miss is retried with a box trust
-    region (``sqp.solve(trust=...)``): the rough guesses when the closest try came
-    within ``_TRUST_GATE``, and the line, turn and stride guesses whose own try came
-    within ``_TIGHT_GATE`` also with a tighter region. ``solve_fn``
+    slow, and a fresh start finishes it. A near miss (closest try within
+    ``_TRUST_GATE``) is retried with a box trust region (``sqp.solve(trust=...)``),
+    a very near one (within ``_TIGHT_GATE``) also with a tighter region. ``solve_fn``
     replaces the SQP solver (the baselines run this same search with their own
     solvers; the trust-region retries are the SQP's own and are left out then).
 
@@ -186,7 +185,6 @@ def _solve_k(
             guesses.insert(0, ("path", False))
         if prob.k >= 3:
             guesses += [("stride", False), ("stride", True)]
-    closest: dict[tuple[str, bool], float] = {}  # the closest try of each guess
     for shape, backward in guesses:
         if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
             break  # far from the goal with every rough guess: this k is out of reach
@@ -201,7 +199,6 @@ def _solve_k(
             tried.append(sol)
             sol = solve(prob, sol.z)
         tried.append(sol)
-        closest[(shape, backward)] = min(sol.goal_error, closest.get((shape, backward), math.inf))
         if sol.success:
             return sol, tried
         if method == "paper" and shape == "turn":
@@ -209,12 +206,12 @@ def _solve_k(
     best = min(s.goal_error for s in tried)
     if method != "paper" and solve_fn is None and best < _TRUST_GATE:
         # a near miss: the rough guesses again, with a trust region on the first steps;
-        # those that came very near also with a tighter region
-        def near(key: tuple[str, bool], gate: float) -> bool:
-            return closest.get(key, math.inf) < gate
-
+        # a very near one also with a tighter region and the long stride
         retries = [(shape, backward, _TRUST) for shape, backward in _ROUGH]
-        retries += [(shape, bwd, _TRUST_TIGHT) for shape, bwd in _TIGHT if near((shape, bwd), _TIGHT_GATE)]
+        if best < _TIGHT_GATE:
+            retries += [("line", False, _TRUST_TIGHT), ("turn", False, _TRUST_TIGHT)]
+            if prob.k >= 3:
+                retries.append(("stride", False, _TRUST_TIGHT))
         for shape, backward, radius in retries:
             z0 = initial_guess(prob, shape=shape, backward=backward)
             sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
@@ -240,10 +237,9 @@ _TIGHT_GATE = 0.05
 """A k whose closest try came this close [m, rad] is also retried with a tighter region."""
 _TRUST_TIGHT = 0.3
 _ROUGH = (("line", False), ("turn", False), ("turn", True))
-_TIGHT = (("line", False), ("turn", False), ("stride", False))
 """Initial trust radius of the near-miss retries [rad; lengths in length_scale_m]."""
 
-_DOWN_GATE = 0.2
+_DOWN_GATE = 0.1
 """A k whose closest try came this close to the goal [m, rad] is retried from the plan at k + 1."""
 
 _STRIDE_GATE = 0.1
