@@ -190,12 +190,7 @@ def _solve_k(
             break  # far from the goal with every rough guess: this k is out of reach
         z0 = initial_guess(prob, shape=shape, backward=backward, path=path)
         sol = solve(prob, z0)
-        if (
-            method != "paper"
-            and not sol.success
-            and sol.status in ("max_iter", "stalled")
-            and _nearly_feasible(prob, sol.z)
-        ):
+        if method != "paper" and _continue(prob, sol):
             tried.append(sol)
             sol = solve(prob, sol.z)
         tried.append(sol)
@@ -208,16 +203,20 @@ def _solve_k(
         # a near miss: the rough guesses again, with a trust region on the first steps;
         # a very near one also with a tighter region and the long stride
         retries = [(shape, backward, _TRUST) for shape, backward in _ROUGH]
-        if best < _TIGHT_GATE:
-            retries += [("line", False, _TRUST_TIGHT), ("turn", False, _TRUST_TIGHT)]
-            if prob.k >= 3:
-                retries.append(("stride", False, _TRUST_TIGHT))
-        for shape, backward, radius in retries:
+        tight = [("line", False, _TRUST_TIGHT), ("turn", False, _TRUST_TIGHT)]
+        if prob.k >= 3:
+            tight.append(("stride", False, _TRUST_TIGHT))
+        for i, (shape, backward, radius) in enumerate(retries):
             z0 = initial_guess(prob, shape=shape, backward=backward)
             sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
+            if _continue(prob, sol):
+                tried.append(sol)
+                sol = sqp_solver.solve(prob, sol.z, record=record)
             tried.append(sol)
             if sol.success:
                 return sol, tried
+            if i == len(_ROUGH) - 1 and min(s.goal_error for s in tried) < _TIGHT_GATE:
+                retries += tight  # very near (before or with the region): a tighter region too
     return None, tried
 
 
@@ -229,7 +228,7 @@ def _solver(method: str, *, record: bool, solve_fn: SolveFn | None) -> SolveFn:
     return lambda p, z: sqp_solver.solve(p, z, record=record)
 
 
-_TRUST_GATE = 0.2
+_TRUST_GATE = 0.3
 """A k whose closest try came this close to the goal [m, rad] is retried with a trust region."""
 
 _TRUST = 1.0
@@ -249,9 +248,24 @@ _NEAR_TOL = 1e-4
 """A solve that stops at the iteration cap within this of every limit is continued [m, rad]."""
 
 
+_CONTINUE_GATE = 0.01
+"""A solve that ends this close to the goal [m, rad] without meeting it is continued once."""
+
+
 def _nearly_feasible(prob: Problem, z: FloatArray) -> bool:
     viol = prob.violations(z)
     return max(viol["goal"], viol["clearance"], viol["linear"], viol["bounds"]) < _NEAR_TOL
+
+
+def _continue(prob: Problem, sol: Solution) -> bool:
+    """Continue a failed solve from where it ended: at the iteration cap (or stalled) with every
+    limit nearly met, or ended within ``_CONTINUE_GATE`` of the goal (a fresh start, with its
+    multipliers, separating axes and stall window reset, often finishes such a solve)."""
+    if sol.success or sol.status == "limit":
+        return False
+    if sol.status in ("max_iter", "stalled") and _nearly_feasible(prob, sol.z):
+        return True
+    return sol.goal_error < _CONTINUE_GATE
 
 
 def plan(

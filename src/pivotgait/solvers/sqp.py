@@ -42,8 +42,9 @@ STUCK_ITERATIONS = 3
 """Consecutive iterations whose QP step the line search rejects outright (down to a step of
 1e-3). The l1 merit does not move along the step where a sole pair's gap is nonsmooth (an
 axis or vertex tie that the QP's linearisation does not see). The first time, the solver
-forgets its separating axes and goes on; the second time, the solve ends as ``"stalled"``
-(iterating on would only creep: before this rule such solves crept to the iteration cap)."""
+forgets its separating axes and goes on; the second time, it takes the QP's full step once
+anyway (a watchdog step); the third time, the solve ends as ``"stalled"`` (iterating on
+would only creep: before this rule such solves crept to the iteration cap)."""
 STALL_ITERATIONS = 3
 """Iterations without a 20 % gain on the goal residual, with an elastic QP among them, that
 end a solve as infeasible."""
@@ -201,6 +202,7 @@ def solve(
     stall = 0
     stuck = 0
     unstuck_tried = False
+    watchdog_used = False
     soft_seen = False
     best_res = math.inf
     status = "max_iter"
@@ -322,19 +324,27 @@ def solve(
         if trust is not None:
             full = accepted and alpha == 1.0
             radius = min(4.0 * trust, 2.0 * radius) if full else max(0.05, 0.5 * radius)
+        z_prev = z
         z = np.minimum(np.maximum(zt, prob.lb), prob.ub)
         cached = None
         if accepted and last is not None and last[0] is zt and not (z != zt).any():
             # (V, infeasibility) at the new point, reused as phi0 next iteration
             cached = (z, last[1] - nu * last[2], last[2])
         if stuck >= STUCK_ITERATIONS:
-            if unstuck_tried:
+            if watchdog_used:
                 status = "stalled"
                 break
-            # first time: forget the separating axes (the QP then linearises each pair's
-            # largest gap afresh) and go on
-            unstuck_tried = True
-            axis.fill(-1)
+            if unstuck_tried:
+                # second time: take the QP's full step once although the merit rejects it
+                # (a watchdog step: the nonsmooth gap's kink may lie within the step)
+                z = np.minimum(np.maximum(z_prev + d, prob.lb), prob.ub)
+                cached = None
+                watchdog_used = True
+            else:
+                # first time: forget the separating axes (the QP then linearises each
+                # pair's largest gap afresh) and go on
+                unstuck_tried = True
+                axis.fill(-1)
             stuck = 0
         # stall detection for an unreachable goal at this k: a window of iterations with a
         # QP that could not meet the goal rows and no 20 % gain on the best residual
