@@ -276,6 +276,10 @@ def _active_set_correction(prob: Problem, z0: FloatArray, *, max_iter: int, goal
     return _correction_result(prob, z, it, goal_tol)
 
 
+_FROM_CORRECTION = 0.05
+"""A goal correction that ended this close to the goal [m, rad] is the solver's start."""
+
+
 def _solve(prob: Problem, method: str, z0: FloatArray) -> Solution:
     if method == "paper":
         return paper_solver.solve(prob, z0)
@@ -418,7 +422,10 @@ def replan(
                 for shape, bw in (("line", False), ("turn", False), ("turn", True))
             ]
         tried: list[Solution] = []
-        for how, z0 in runs:
+        for i, (how, z0) in enumerate(runs):
+            after_correction = i > 0 and runs[i - 1][0] == "correct" and how != "correct"
+            if after_correction and tried[-1].goal_error < _FROM_CORRECTION:
+                z0 = tried[-1].z  # the correction came near: the solver starts where it ended
             sol = goal_correction(prob, z0) if how == "correct" else _solve(prob, how, z0)
             tried.append(sol)
             iterations += sol.iterations
