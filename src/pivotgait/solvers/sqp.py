@@ -122,7 +122,7 @@ class _QP:
     multipliers and DAQP's warm-start flags are those of the original QP. DAQP's own setup
     factors a dense ``H`` in scalar loops; given the identity it skips that, and the
     transform is done once per iteration for the up to three QPs (warm, cold, elastic) an
-    iteration may solve: the QP time per plan about halves (docs/design.md, "Speed").
+    iteration may solve (docs/design.md, "Speed", has the measured gain).
     """
 
     __slots__ = ("A", "H", "L", "M", "f", "g")
@@ -154,6 +154,7 @@ class _QP:
 
 FACTORED = True
 """Hand DAQP the factored QP (see :class:`_QP`) when the compiled kernels are built."""
+
 
 def _eye(n: int) -> FloatArray:
     return np.eye(n)  # fresh each call: DAQP takes its arguments as writable buffers
@@ -210,7 +211,7 @@ def solve(
     n_rows = n + 3 + n_lin + 2 * prob.k
     bu_buf = np.full(n_rows, _INF)
     bl_buf = np.full(n_rows, -_INF)
-    sense = np.zeros(n + 3 + n_lin + 2 * prob.k, dtype=np.int32)
+    sense = np.zeros(n_rows, dtype=np.int32)
     sense[n : n + 3] = _SENSE_EQ
     sense_soft = sense.copy()
     sense_soft[n : n + 3] = _SENSE_EQ_SOFT
@@ -231,8 +232,9 @@ def solve(
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
         qp = _QP(_make_pd(H), g, A)
-        # bounds of the QP rows [box; goal; linear; clearance], in reused buffers
-        bu, bl = bu_buf.copy(), bl_buf.copy()
+        # bounds of the QP rows [box; goal; linear; clearance], in buffers reused by every
+        # iteration (each one writes all the parts that change; DAQP only reads them)
+        bu, bl = bu_buf, bl_buf
         np.subtract(prob.ub, z, out=bu[:n])
         np.subtract(prob.lb, z, out=bl[:n])
         if trust is not None:
