@@ -202,21 +202,19 @@ def _solve_k(
     if method != "paper" and solve_fn is None and best < _TRUST_GATE:
         # a near miss: the rough guesses again, with a trust region on the first steps;
         # a very near one also with a tighter region and the long stride
-        retries = [(shape, backward, _TRUST) for shape, backward in _ROUGH]
-        tight = [("line", False, _TRUST_TIGHT), ("turn", False, _TRUST_TIGHT)]
-        if prob.k >= 3:
-            tight.append(("stride", False, _TRUST_TIGHT))
-        for i, (shape, backward, radius) in enumerate(retries):
-            z0 = initial_guess(prob, shape=shape, backward=backward)
-            sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
-            if _continue(prob, sol):
+        tight = [("line", False), ("turn", False)] + ([("stride", False)] if prob.k >= 3 else [])
+        for radius, shapes in ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight)):
+            if radius == _TRUST_TIGHT and min(s.goal_error for s in tried) >= _TIGHT_GATE:
+                break  # not very near, before or with the first region
+            for shape, backward in shapes:
+                z0 = initial_guess(prob, shape=shape, backward=backward)
+                sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
+                if _continue(prob, sol):
+                    tried.append(sol)
+                    sol = sqp_solver.solve(prob, sol.z, record=record)
                 tried.append(sol)
-                sol = sqp_solver.solve(prob, sol.z, record=record)
-            tried.append(sol)
-            if sol.success:
-                return sol, tried
-            if i == len(_ROUGH) - 1 and min(s.goal_error for s in tried) < _TIGHT_GATE:
-                retries += tight  # very near (before or with the region): a tighter region too
+                if sol.success:
+                    return sol, tried
     return None, tried
 
 
@@ -260,7 +258,7 @@ def _nearly_feasible(prob: Problem, z: FloatArray) -> bool:
 def _continue(prob: Problem, sol: Solution) -> bool:
     """Continue a failed solve from where it ended: at the iteration cap (or stalled) with every
     limit nearly met, or ended within ``_CONTINUE_GATE`` of the goal (a fresh start, with its
-    multipliers, separating axes and stall window reset, often finishes such a solve)."""
+    multipliers, separating axes and stall window reset, may finish such a solve)."""
     if sol.success or sol.status == "limit":
         return False
     if sol.status in ("max_iter", "stalled") and _nearly_feasible(prob, sol.z):
