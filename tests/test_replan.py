@@ -9,6 +9,7 @@ import pytest
 
 import pivotgait
 from pivotgait import InfeasibleError, InputError
+from pivotgait.footsteps import wrap_angle
 from pivotgait.problem import Problem
 from pivotgait.replan import StanceProblem, goal_correction, replan, warm_start
 from support.checker import check_plan
@@ -157,3 +158,26 @@ def test_goal_correction_qp_fallback(walk: pivotgait.Plan, monkeypatch: pytest.M
     assert new.sow == walk.sow - 1
     assert check_plan(new.to_dict(), walk.robot, start_feet=_feet(walk, 1)) == []
     assert new.goal_error <= 1e-6
+
+
+def test_goal_correction_without_active_set(walk: pivotgait.Plan, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``active_set=False`` runs the QP iteration alone, and it reaches a nearby goal in the limits."""
+    import importlib
+
+    rm = importlib.import_module("pivotgait.replan")
+
+    def never(*_: object, **__: object) -> None:
+        raise AssertionError("the active-set iteration ran")
+
+    monkeypatch.setattr(rm, "_active_set_correction", never)
+    t = 1
+    q0 = np.asarray(walk.states[t], dtype=float)
+    base = math.pi / 2 + q0[2]
+    left, right = walk.footsteps[2 * t], walk.footsteps[2 * t + 1]
+    offsets = (wrap_angle(left.yaw - base), wrap_angle(right.yaw - base))
+    goal = np.array([walk.goal[0] + 0.04, walk.goal[1] - 0.02, walk.goal[2] + 0.03])
+    prob = rm.StanceProblem(yaw_offsets_rad=offsets, robot=walk.robot, start=q0, goal=goal, k=walk.sow - t)
+    sol = rm.goal_correction(prob, rm.warm_start(walk, t, prob), active_set=False)
+    assert sol.success and sol.goal_error <= 1e-6
+    v = prob.violations(sol.z)
+    assert max(v["bounds"], v["linear"], v["clearance"]) <= 1e-8

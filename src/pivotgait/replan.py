@@ -139,7 +139,9 @@ def warm_start(plan: Plan, stance_index: int, prob: Problem) -> FloatArray | Non
     return np.clip(z, prob.lb, prob.ub)
 
 
-def goal_correction(prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_tol: float = 1e-9) -> Solution:
+def goal_correction(
+    prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_tol: float = 1e-9, active_set: bool = True
+) -> Solution:
     """Move a feasible warm start to the new goal with the smallest change (Gauss-Newton).
 
     Each iteration solves ``min |d|_W  s.t.  J_goal d = -e`` with the limits that are
@@ -157,11 +159,15 @@ def goal_correction(prob: Problem, z0: FloatArray, *, max_iter: int = 10, goal_t
         z0: a warm start (the rest of the current plan).
         max_iter: iteration cap (of each of the two iterations).
         goal_tol: goal residual at which the goal counts as reached [m, rad].
+        active_set: start with the active-set iteration; False = the QP iteration alone
+            (cheaper when a failure is likely, as for replanning's one-SoW-fewer shortcut).
 
     Returns:
         A :class:`Solution`; ``success`` only when the goal is reached and every limit
         holds (the same test as the SQP solver's).
     """
+    if not active_set:
+        return _qp_correction(prob, z0, max_iter=max_iter, goal_tol=goal_tol)
     first = _active_set_correction(prob, z0, max_iter=max_iter, goal_tol=goal_tol)
     if first.success:
         return first
@@ -428,10 +434,8 @@ def replan(
             after_correction = i > 0 and runs[i - 1][0] == "correct" and how != "correct"
             if after_correction and tried[-1].goal_error < _FROM_CORRECTION:
                 z0 = tried[-1].z  # the correction came near: the solver starts where it ended
-            if how == "shortcut":
-                sol = _qp_correction(prob, z0, max_iter=10, goal_tol=1e-9)
-            elif how == "correct":
-                sol = goal_correction(prob, z0)
+            if how in ("correct", "shortcut"):
+                sol = goal_correction(prob, z0, active_set=how == "correct")
             else:
                 sol = _solve(prob, how, z0)
             tried.append(sol)
