@@ -189,6 +189,12 @@ def solve(
             guess is good). A trust region keeps the first steps from jumping onto a
             vertex of the limits where the soles are stuck short of their clearance.
         record: keep ``(B, A')`` per iteration in ``Solution.history``.
+
+    Returns:
+        A :class:`Solution` whose ``status`` is ``"solved"``, ``"infeasible"`` (the
+        goal rows stayed elastic for ``STALL_ITERATIONS`` without a gain), ``"stalled"``
+        (the line search stuck, see ``STUCK_ITERATIONS``), ``"max_iter"`` or ``"limit"``
+        (converged but a limit is off by more than the tolerances).
     """
     prob = problem
     z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
