@@ -53,7 +53,9 @@ STALL_GAIN = 0.8
 CLEARANCE_MARGIN_M = 5e-6
 """The solver keeps the soles this much farther apart than the profile's clearance [m]."""
 _SMALL_TRUST = 0.1
-"""Below this trust radius a step cut by the region does not count toward the stall window."""
+"""A solve asked for a trust region below this radius: a step cut by the region does not count
+toward its stall window (a region that shrank there from a larger start does count, or a
+retry of the planner creeps to the iteration cap)."""
 _SENSE_EQ_SOFT = 5 + 8
 _DAQP_INFEASIBLE = -1
 _INF = 1e30
@@ -325,9 +327,9 @@ def solve(
         stuck = stuck + 1 if not accepted and not soft_violated else 0
         dz = zt - z
         step = max(float(dz.max()), -float(dz.min()))
-        # a step cut short by a small trust region is no evidence of an unreachable goal
+        # a step cut short by a trust region asked small is no evidence of an unreachable goal
         boxed = (
-            trust is not None and radius < _SMALL_TRUST and float(np.abs(d / tscale).max()) >= 0.99 * radius
+            trust is not None and trust < _SMALL_TRUST and float(np.abs(d / tscale).max()) >= 0.99 * radius
         )
         if trust is not None:
             full = accepted and alpha == 1.0
