@@ -205,7 +205,7 @@ def test_factored_qp_equals_the_direct_qp(seed, soft):
     direct = sqp._QP.__new__(sqp._QP)
     direct.H, direct.g, direct.A, direct.L = Hq, g, A, None
     d0, f0, lam0 = direct.solve(bu, bl, sense)
-    d1, f1, lam1 = sqp._QP(Hq, g, A).solve(bu, bl, sense)
+    d1, f1, lam1 = sqp._QP(H, g, A).solve(bu, bl, sense)  # shifted and factored in one pass
     assert (f0 >= 0) == (f1 >= 0)
     if f0 >= 0:
         scale = max(1.0, float(np.abs(d0).max()))

@@ -417,8 +417,38 @@ static int cholesky_fails(double *a, int n) {
     return 0;
 }
 
-/* make_pd(H, out, floor) -> tau: out = sym(H) + tau I with the smallest doubling tau that
- * admits a Cholesky factor (Nocedal and Wright, Algorithm 3.3; solvers/sqp.py: _make_pd) */
+/* sym = (H + H')/2 + tau I with the smallest doubling tau that admits a Cholesky factor
+ * (Nocedal and Wright, Algorithm 3.3); work then holds that factor in its lower triangle (its
+ * upper triangle is left as it was). Returns 1 when a factor was found within 60 doublings. */
+static int pd_shift(const double *H, double *sym, double *work, int n, double floor_, double *tau_out) {
+    size_t nn = (size_t)n * n;
+    double dmin = INFINITY, dmax = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) sym[(size_t)i * n + j] = 0.5 * (H[(size_t)i * n + j] + H[(size_t)j * n + i]);
+    for (int i = 0; i < n; i++) {
+        double d = sym[(size_t)i * n + i];
+        if (d < dmin) dmin = d;
+        if (fabs(d) > dmax) dmax = fabs(d);
+    }
+    double tau = dmin > floor_ ? 0.0 : floor_ - dmin;
+    double scale = 1e-3 * (dmax > 1.0 ? dmax : 1.0);
+    int found = 0;
+    for (int attempt = 0; attempt < 60; attempt++) {
+        memcpy(work, sym, nn * sizeof(double));
+        for (int i = 0; i < n; i++) work[(size_t)i * n + i] += tau;
+        if (!cholesky_fails(work, n)) {
+            found = 1;
+            break;
+        }
+        tau = (2.0 * tau > scale) ? 2.0 * tau : scale;
+    }
+    for (int i = 0; i < n; i++) sym[(size_t)i * n + i] += tau;
+    *tau_out = tau;
+    return found;
+}
+
+/* make_pd(H, out, floor) -> tau: out = sym(H) + tau I, positive definite (pd_shift;
+ * solvers/sqp.py: _make_pd) */
 static PyObject *py_make_pd(PyObject *self, PyObject *args) {
     (void)self;
     Py_buffer bH, bout;
@@ -427,8 +457,6 @@ static PyObject *py_make_pd(PyObject *self, PyObject *args) {
     PyObject *ret = NULL;
     Py_ssize_t nn = bH.len / (Py_ssize_t)sizeof(double);
     int n = (int)floor(sqrt((double)nn) + 0.5);
-    const double *H = (const double *)bH.buf;
-    double *out = (double *)bout.buf;
     double *work = NULL;
     if ((Py_ssize_t)n * n != nn || bout.len < bH.len) {
         PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.make_pd: H must be square and out as large");
@@ -439,23 +467,8 @@ static PyObject *py_make_pd(PyObject *self, PyObject *args) {
         PyErr_NoMemory();
         goto done;
     }
-    double dmin = INFINITY, dmax = 0.0;
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) out[(size_t)i * n + j] = 0.5 * (H[(size_t)i * n + j] + H[(size_t)j * n + i]);
-    for (int i = 0; i < n; i++) {
-        double d = out[(size_t)i * n + i];
-        if (d < dmin) dmin = d;
-        if (fabs(d) > dmax) dmax = fabs(d);
-    }
-    double tau = dmin > floor_ ? 0.0 : floor_ - dmin;
-    double scale = 1e-3 * (dmax > 1.0 ? dmax : 1.0);
-    for (int attempt = 0; attempt < 60; attempt++) {
-        memcpy(work, out, (size_t)nn * sizeof(double));
-        for (int i = 0; i < n; i++) work[(size_t)i * n + i] += tau;
-        if (!cholesky_fails(work, n)) break;
-        tau = (2.0 * tau > scale) ? 2.0 * tau : scale;
-    }
-    for (int i = 0; i < n; i++) out[(size_t)i * n + i] += tau;
+    double tau;
+    pd_shift((const double *)bH.buf, (double *)bout.buf, work, n, floor_, &tau);
     ret = PyFloat_FromDouble(tau);
 done:
     free(work);
@@ -489,16 +502,20 @@ PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int 
     }
 }
 
-/* qp_transform(H, A, g, L, M, f) -> 0 | 1: with H = L L' (Cholesky; 1 = not positive
+/* qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1: with H = L L' (Cholesky; 1 = not positive
  * definite), M = [I; A] L^-T and f = L^-1 g, so that the QP
  *     min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu
- * is, in y = L' d, min 1/2 y'y + f'y s.t. bl <= M y <= bu (solvers/sqp.py). */
+ * is, in y = L' d, min 1/2 y'y + f'y s.t. bl <= M y <= bu (solvers/sqp.py). With `floor`,
+ * H is first made positive definite as make_pd does (its Hessian shift), and the factor of that
+ * shift's last, successful Cholesky test is L: the same numbers as make_pd then qp_transform,
+ * with one factorisation instead of two. */
 static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
     (void)self;
     Py_buffer bH, bA, bg, bL, bM, bf;
-    if (!PyArg_ParseTuple(args, "y*y*y*w*w*w*", &bH, &bA, &bg, &bL, &bM, &bf)) return NULL;
+    double floor_ = NAN;
+    if (!PyArg_ParseTuple(args, "y*y*y*w*w*w*|d", &bH, &bA, &bg, &bL, &bM, &bf, &floor_)) return NULL;
     PyObject *ret = NULL;
-    double *X = NULL;
+    double *X = NULL, *sym = NULL;
     int n = (int)(bg.len / (Py_ssize_t)sizeof(double));
     int m = n > 0 ? (int)(bA.len / ((Py_ssize_t)sizeof(double) * n)) : 0;
     if (n <= 0 || bH.len != (Py_ssize_t)sizeof(double) * n * n || bL.len != bH.len ||
@@ -509,10 +526,23 @@ static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
     }
     const double *H = (const double *)bH.buf, *A = (const double *)bA.buf, *g = (const double *)bg.buf;
     double *L = (double *)bL.buf, *M = (double *)bM.buf, *f = (double *)bf.buf;
-    memcpy(L, H, (size_t)n * n * sizeof(double));
-    if (cholesky_fails(L, n)) {
-        ret = PyLong_FromLong(1);
-        goto done;
+    if (isnan(floor_)) {
+        memcpy(L, H, (size_t)n * n * sizeof(double));
+        if (cholesky_fails(L, n)) {
+            ret = PyLong_FromLong(1);
+            goto done;
+        }
+    } else {
+        double tau;
+        sym = (double *)malloc((size_t)n * n * sizeof(double) + 1);
+        if (!sym) {
+            PyErr_NoMemory();
+            goto done;
+        }
+        if (!pd_shift(H, sym, L, n, floor_, &tau)) {
+            ret = PyLong_FromLong(1);
+            goto done;
+        }
     }
     for (int i = 0; i < n; i++)
         for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0.0;
@@ -536,6 +566,7 @@ static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
     ret = PyLong_FromLong(0);
 done:
     free(X);
+    free(sym);
     PyBuffer_Release(&bH);
     PyBuffer_Release(&bA);
     PyBuffer_Release(&bg);
@@ -579,7 +610,8 @@ static PyMethodDef methods[] = {
      "merit(n2, z, params, p_desired, Ly, yaw_const, A_lin, b_lin, clearance) -> (V, infeas, |r|, min gap, max lin)"},
     {"make_pd", py_make_pd, METH_VARARGS, "make_pd(H, out, floor) -> tau (out = sym(H) + tau I, positive definite)"},
     {"qp_transform", py_qp_transform, METH_VARARGS,
-     "qp_transform(H, A, g, L, M, f) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; 1: H not PD)"},
+     "qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; "
+     "1: H not PD; floor: shift H to PD first, as make_pd)"},
     {"back_subst", py_back_subst, METH_VARARGS, "back_subst(L, y, d): d = L^-T y"},
     {NULL, NULL, 0, NULL}};
 

@@ -61,7 +61,11 @@ _DAQP_INFEASIBLE = -1
 _INF = 1e30
 
 
-def _make_pd(H: FloatArray, *, floor: float = 1e-6) -> FloatArray:
+_PD_FLOOR = 1e-6
+"""Smallest diagonal of the positive-definite Hessian of the QP."""
+
+
+def _make_pd(H: FloatArray, *, floor: float = _PD_FLOOR) -> FloatArray:
     """``H + tau I`` with the smallest tau (doubling) that admits a Cholesky factor.
 
     Nocedal and Wright's Algorithm 3.3 (compiled in ``pivotgait._kernels`` when built;
@@ -130,15 +134,20 @@ class _QP:
     __slots__ = ("A", "H", "L", "M", "f", "g")
 
     def __init__(self, H: FloatArray, g: FloatArray, A: FloatArray) -> None:
-        self.H, self.g, self.A = H, g, A
+        """``H``: the Hessian as evaluated; made positive definite here (:func:`_make_pd`,
+        in the compiled transform itself when it runs, with one factorisation)."""
+        self.g, self.A = g, A
         self.L: FloatArray | None = None
         if _kernels is not None and FACTORED:
             n = g.shape[0]
             L = np.empty((n, n))
             M = np.empty((n + A.shape[0], n))
             f = np.empty(n)
-            if _kernels.qp_transform(H, np.ascontiguousarray(A), np.ascontiguousarray(g), L, M, f) == 0:
+            Hc, Ac, gc = (np.ascontiguousarray(x, dtype=float) for x in (H, A, g))
+            if _kernels.qp_transform(Hc, Ac, gc, L, M, f, _PD_FLOOR) == 0:
                 self.L, self.M, self.f = L, M, f
+                return  # the direct QP's H is not needed
+        self.H = _make_pd(H)
 
     def solve(
         self, bu: FloatArray, bl: FloatArray, sense: NDArray[np.int32]
@@ -239,7 +248,7 @@ def solve(
         if record:
             B, Ap, _ = prob.objective_terms(z)
             history.append((B, Ap))
-        qp = _QP(_make_pd(H), g, A)
+        qp = _QP(H, g, A)
         # bounds of the QP rows [box; goal; linear; clearance], in buffers reused by every
         # iteration (each one writes all the parts that change; DAQP only reads them)
         bu, bl = bu_buf, bl_buf
