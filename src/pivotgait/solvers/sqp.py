@@ -100,10 +100,8 @@ def _warm_sense(base: NDArray[np.int32], lam: FloatArray, n_eq_lo: int, n_eq_hi:
     """DAQP sense flags that start the next QP from the last active set (ACTIVE, LOWER bits)."""
     act = lam != 0.0
     act[n_eq_lo:n_eq_hi] = False  # the goal rows are equalities already
-    neg = lam < 0.0
-    neg &= act
-    sense = base | act.view(np.int8).astype(np.int32)
-    sense |= neg.view(np.int8).astype(np.int32) << 1
+    sense = base | act.astype(np.int32)
+    sense |= (act & (lam < 0.0)).astype(np.int32) << 1
     return sense
 
 
@@ -157,7 +155,8 @@ class _QP:
             d, _, flag, info = daqp.solve(self.H, self.g, self.A, bu, bl, sense)
             return d, int(flag), np.asarray(info["lam"], dtype=float)
         n = self.f.shape[0]
-        y, _, flag, info = daqp.solve(_eye(n), self.f, self.M, bu, bl, sense)
+        # a fresh identity each call: DAQP takes its arguments as writable buffers
+        y, _, flag, info = daqp.solve(np.eye(n), self.f, self.M, bu, bl, sense)
         d = np.empty(n)
         _kernels.back_subst(self.L, np.ascontiguousarray(y, dtype=float), d)
         return d, int(flag), np.asarray(info["lam"], dtype=float)
@@ -166,9 +165,6 @@ class _QP:
 FACTORED = True
 """Hand DAQP the factored QP (see :class:`_QP`) when the compiled kernels are built."""
 
-
-def _eye(n: int) -> FloatArray:
-    return np.eye(n)  # fresh each call: DAQP takes its arguments as writable buffers
 
 
 def solve(
@@ -300,8 +296,6 @@ def solve(
         if not soft_violated and lam.size > n:
             lam_rows = lam[n:]
             nu = max(nu, 1.5 * max(float(lam_rows.max()), -float(lam_rows.min())) + 1.0)
-        elif not soft_violated:
-            nu = max(nu, 1.0)
         # line search on the l1 merit, with a second-order correction of the goal rows
         # against the Maratos effect (a full step that the goal's curvature would reject)
         if cached is not None and cached[0] is z:
@@ -432,12 +426,12 @@ def _polish(prob: Problem, z: FloatArray, *, iters: int = 6) -> FloatArray:
     H = np.eye(n)
     f = np.zeros(n)
     margin = 1e-9
+    clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
     for _ in range(iters):
         r, A, _, _, _, gap = prob.evaluate(z)
         bu = np.concatenate(
             (prob.ub - z, -r, prob.b_lin - prob.A_lin @ z - margin, np.full(2 * prob.k, _INF))
         )
-        clr = prob.robot.clearance_m + CLEARANCE_MARGIN_M
         bl = np.concatenate((prob.lb - z, -r, np.full(n_lin, -_INF), clr - gap))
         d, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-11)
         if flag < 0:
