@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -166,8 +167,9 @@ def _solve_k(
     Besides the line and turn guesses, the search tries the warm start from the
     closest try at k - 1 (``"path"``) first and, when a guess came near the goal,
     the long-stride guesses (:mod:`pivotgait.guess`, ``"stride"``); it continues
-    once from the end of a solve that ran out of iterations with every limit
-    already (nearly) met: at the fewest SoW the clearance tail of such a solve is
+    once from the end of a solve that ran out of iterations (or stalled) with every
+    limit already (nearly) met, or that ended within ``_CONTINUE_GATE`` of the goal
+    (:func:`_continue`): at the fewest SoW the clearance tail of such a solve is
     slow, and a fresh start finishes it. A near miss (closest try within
     ``_TRUST_GATE``) is retried with a box trust region (``sqp.solve(trust=...)``),
     a very near one (within ``_TIGHT_GATE``) also with a tighter region. ``solve_fn``
@@ -180,6 +182,16 @@ def _solve_k(
     tried: list[Solution] = []
     guesses = [("line", False), ("turn", False), ("turn", True)]
     solve = _solver(method, record=record, solve_fn=solve_fn)
+
+    def attempt(first: SolveFn, z0: FloatArray) -> Solution:
+        """One start (continued once when :func:`_continue` says so), kept in ``tried``."""
+        sol = first(prob, z0)
+        if method != "paper" and _continue(prob, sol):
+            tried.append(sol)
+            sol = solve(prob, sol.z)
+        tried.append(sol)
+        return sol
+
     if method != "paper":
         if path is not None:
             guesses.insert(0, ("path", False))
@@ -188,12 +200,7 @@ def _solve_k(
     for shape, backward in guesses:
         if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
             break  # far from the goal with every rough guess: this k is out of reach
-        z0 = initial_guess(prob, shape=shape, backward=backward, path=path)
-        sol = solve(prob, z0)
-        if method != "paper" and _continue(prob, sol):
-            tried.append(sol)
-            sol = solve(prob, sol.z)
-        tried.append(sol)
+        sol = attempt(solve, initial_guess(prob, shape=shape, backward=backward, path=path))
         if sol.success:
             return sol, tried
         if method == "paper" and shape == "turn":
@@ -206,13 +213,9 @@ def _solve_k(
         for radius, shapes in ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight)):
             if radius == _TRUST_TIGHT and min(s.goal_error for s in tried) >= _TIGHT_GATE:
                 break  # not very near, before or with the first region
+            boxed = functools.partial(sqp_solver.solve, trust=radius, record=record)
             for shape, backward in shapes:
-                z0 = initial_guess(prob, shape=shape, backward=backward)
-                sol = sqp_solver.solve(prob, z0, trust=radius, record=record)
-                if _continue(prob, sol):
-                    tried.append(sol)
-                    sol = sqp_solver.solve(prob, sol.z, record=record)
-                tried.append(sol)
+                sol = attempt(boxed, initial_guess(prob, shape=shape, backward=backward))
                 if sol.success:
                     return sol, tried
     return None, tried
