@@ -10,7 +10,8 @@ setup(
     ext_modules=[
         Extension(
             "pivotgait._kernels",
-            sources=["src/pivotgait/_kernels.c"],
+            sources=["src/pivotgait/_kernels.c", "src/pivotgait/_dualqp.c"],
+            depends=["src/pivotgait/_dualqp.h"],
             optional=True,
         )
     ]

@@ -211,3 +211,115 @@ def test_factored_qp_equals_the_direct_qp(seed, soft):
         scale = max(1.0, float(np.abs(d0).max()))
         assert d1 == pytest.approx(d0, abs=1e-6 * scale)
         assert lam1 == pytest.approx(lam0, abs=1e-6 * max(1.0, float(np.abs(lam0).max())))
+
+
+def _dual_qp(M, f, bu, bl, sense, rho=1e-6, tol=1e-6):
+    y, lam = np.empty(f.shape[0]), np.empty(bu.shape[0])
+    flag, _ = problem_mod._kernels.dual_qp(
+        np.ascontiguousarray(M, dtype=float), f, bu, bl, np.ascontiguousarray(sense, dtype=np.int32),
+        y, lam, rho, tol, 1000,
+    )  # fmt: skip
+    return y, flag, lam
+
+
+@needs_kernels
+@settings(max_examples=150, deadline=None)
+@given(
+    n=st.integers(1, 25),
+    m=st.integers(0, 50),
+    n_eq=st.integers(0, 3),
+    soft=st.booleans(),
+    warm=st.booleans(),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_dual_qp_matches_daqp(n, m, n_eq, soft, warm, seed):
+    """The compiled dual active-set QP: DAQP's flags, solution and multipliers on random QPs
+    (box rows, equalities, one- and two-sided rows, soft rows, warm working sets), and its own
+    KKT conditions where every row is hard."""
+    import daqp
+
+    rng = np.random.default_rng(seed)
+    n_eq = min(n_eq, n)
+    rows = n + m
+    M = np.vstack((np.eye(n) * rng.uniform(0.5, 2.0, n)[:, None], rng.standard_normal((m, n))))
+    M[n:] *= rng.uniform(0.1, 3.0, (m, 1))
+    f = rng.standard_normal(n) * 2.0
+    y0 = rng.standard_normal(n) * 0.3  # a feasible point of the hard rows
+    c = M @ y0
+    bu = c + rng.uniform(0.0, 1.0, rows)
+    bl = c - rng.uniform(0.0, 1.0, rows)
+    one_sided = rng.random(rows) < 0.3
+    bu[one_sided & (rng.random(rows) < 0.5)] = 1e30
+    bl[one_sided & (bu < 1e29)] = -1e30
+    sense = np.zeros(rows, dtype=np.int32)
+    if n_eq and m:
+        eq = n + rng.choice(m, size=min(n_eq, m), replace=False)
+        bl[eq] = bu[eq] = c[eq] + (rng.uniform(-0.5, 0.5, eq.size) if soft else 0.0)
+        sense[eq] = 13 if soft else 5  # an elastic equality may be off y0, a hard one not
+    if soft and m:
+        soft_rows = n + np.flatnonzero(rng.random(m) < 0.4)
+        sense[soft_rows] |= 8
+        shift = rng.uniform(0.5, 1.5)  # violated at y0, so that they give way
+        bl[soft_rows] = np.where(bl[soft_rows] > -1e29, bl[soft_rows] + shift, bl[soft_rows])
+        bu[soft_rows] = np.where(bu[soft_rows] < 1e29, bu[soft_rows] + shift, bu[soft_rows])
+    if warm:
+        act = (rng.random(rows) < 0.3) & (sense & 4 == 0)
+        sense[act] |= 1
+        lower = act & (rng.random(rows) < 0.5) & (bl > -1e29)
+        sense[lower] |= 2
+        sense[act & ~lower & (bu > 1e29)] &= ~1
+    y1, f1, lam1 = _dual_qp(M, f, bu, bl, sense)
+    y_ref, _, f0, _ = daqp.solve(np.eye(n), f, M, bu.copy(), bl.copy(), sense.copy())
+    assert f0 > 0
+    if soft and m:
+        # the SQP's QP object: with L = I its step is y itself; where the compiled solver gives up
+        # on an elastic QP (about 1 in 3,000 of these, with many soft rows violated at once, none
+        # of the SQP's own QPs seen), DAQP decides
+        from pivotgait.solvers import sqp
+
+        qp = sqp._QP.__new__(sqp._QP)
+        qp.L, qp.M, qp.f = np.eye(n), np.ascontiguousarray(M), f
+        y2, f2, _ = qp.solve(bu.copy(), bl.copy(), sense.copy())
+        assert f2 > 0
+        assert y2 == pytest.approx(y_ref, abs=3e-5 * max(1.0, float(np.abs(y_ref).max())))
+        if f1 < 0:
+            return
+    assert f1 > 0
+    # soft rows: the same elastic solution to within the slack penalty's own scale (rho |lam|;
+    # whether a slack that small counts as given way, flag 2, or not, flag 1, may differ)
+    tol = 3e-5 if soft else 1e-6
+    assert y1 == pytest.approx(y_ref, abs=tol * max(1.0, float(np.abs(y_ref).max())))
+    assert soft or f1 == f0 == 1
+    if not soft:
+        # stationarity, primal feasibility and the multipliers' signs, from the solution alone
+        assert y1 + f + M.T @ lam1 == pytest.approx(np.zeros(n), abs=1e-8 * max(1.0, float(np.abs(lam1).max())))
+        v = M @ y1
+        scale = np.linalg.norm(M, axis=1)
+        assert np.all(v <= bu + 1e-6 * scale) and np.all(v >= bl - 1e-6 * scale)
+        up, lo = lam1 > 1e-12, lam1 < -1e-12
+        assert v[up] == pytest.approx(bu[up], abs=1e-6) and v[lo] == pytest.approx(bl[lo], abs=1e-6)
+
+
+@needs_kernels
+def test_dual_qp_proves_infeasibility_and_softens():
+    M = np.array([[1.0], [1.0]])
+    hard = np.zeros(2, dtype=np.int32)
+    bu, bl = np.array([0.0, 1e30]), np.array([-1e30, 1.0])  # y <= 0 and y >= 1
+    _, flag, _ = _dual_qp(M, np.zeros(1), bu, bl, hard)
+    assert flag == -1
+    # y >= 1 soft, slack penalty s^2 / (2 rho): y = 1 / (1 + rho), flag 2 (a soft row gave way)
+    y, flag, _ = _dual_qp(M[1:] * 3.0, np.zeros(1), bu[1:] * 3.0, bl[1:] * 3.0, np.array([8]), rho=1e-2)
+    assert flag == 2
+    assert y[0] == pytest.approx(1.0 / 1.01, abs=1e-12)
+    # against a hard y <= 0 the soft row gives way entirely
+    y, flag, _ = _dual_qp(M, np.zeros(1), bu, bl, np.array([0, 8]))
+    assert flag == 2 and y[0] == pytest.approx(0.0, abs=1e-9)
+
+
+@needs_kernels
+def test_dual_qp_rejects_inconsistent_shapes():
+    with pytest.raises(ValueError, match="inconsistent shapes"):
+        problem_mod._kernels.dual_qp(
+            np.zeros(6), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(3, dtype=np.int32),
+            np.zeros(2), np.zeros(2), 1e-6, 1e-6, 10,
+        )  # fmt: skip

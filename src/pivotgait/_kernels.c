@@ -19,6 +19,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "_dualqp.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -603,6 +605,43 @@ done:
     return ret;
 }
 
+/* dual_qp(M, f, bu, bl, sense, y, lam, rho_soft, primal_tol, max_iter) -> (flag, iterations):
+ * min 1/2 y'y + f'y s.t. bl <= M y <= bu, rows flagged as DAQP's sense (_dualqp.c) */
+static PyObject *py_dual_qp(PyObject *self, PyObject *args) {
+    (void)self;
+    Py_buffer bM, bf, bu, bl, bs, by, blam;
+    double rho, tol;
+    int max_iter;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*w*w*ddi", &bM, &bf, &bu, &bl, &bs, &by, &blam, &rho, &tol, &max_iter))
+        return NULL;
+    PyObject *ret = NULL;
+    const int n = (int)(bf.len / (Py_ssize_t)sizeof(double));
+    const int m = (int)(bu.len / (Py_ssize_t)sizeof(double));
+    if (n <= 0 || bM.len != (Py_ssize_t)sizeof(double) * m * n || bl.len != bu.len ||
+        bs.len != (Py_ssize_t)sizeof(int) * m || by.len != bf.len || blam.len != bu.len) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.dual_qp: inconsistent shapes");
+        goto done;
+    }
+    int iterations = 0;
+    const int flag = dqp_solve(n, m, (const double *)bM.buf, (const double *)bf.buf, (const double *)bu.buf,
+                               (const double *)bl.buf, (const int *)bs.buf, rho, tol, max_iter, (double *)by.buf,
+                               (double *)blam.buf, &iterations);
+    if (flag == DQP_NO_MEMORY) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    ret = Py_BuildValue("ii", flag, iterations);
+done:
+    PyBuffer_Release(&bM);
+    PyBuffer_Release(&bf);
+    PyBuffer_Release(&bu);
+    PyBuffer_Release(&bl);
+    PyBuffer_Release(&bs);
+    PyBuffer_Release(&by);
+    PyBuffer_Release(&blam);
+    return ret;
+}
+
 static PyMethodDef methods[] = {
     {"evaluate", py_evaluate, METH_VARARGS,
      "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap, axis) -> V"},
@@ -612,6 +651,8 @@ static PyMethodDef methods[] = {
     {"qp_transform", py_qp_transform, METH_VARARGS,
      "qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; "
      "1: H not PD; floor: shift H to PD first, as make_pd)"},
+    {"dual_qp", py_dual_qp, METH_VARARGS,
+     "dual_qp(M, f, bu, bl, sense, y, lam, rho_soft, primal_tol, max_iter) -> (flag, iterations)"},
     {"back_subst", py_back_subst, METH_VARARGS, "back_subst(L, y, d): d = L^-T y"},
     {NULL, NULL, 0, NULL}};
 

@@ -57,6 +57,9 @@ _SMALL_TRUST = 0.1
 toward its stall window (a region that shrank there from a larger start does count, or a
 retry of the planner creeps to the iteration cap)."""
 _SENSE_EQ_SOFT = 5 + 8
+_HARD_AGAIN = 0.1
+"""After an elastic step, the hard QP is tried again when the elastic one left the goal rows' linear
+model below this fraction of the residual."""
 _DAQP_INFEASIBLE = -1
 _INF = 1e30
 
@@ -118,15 +121,16 @@ def _solve3(M: FloatArray, b: FloatArray) -> FloatArray:
 
 
 class _QP:
-    """The QP of one iteration, ``min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu``, for DAQP.
+    """The QP of one iteration, ``min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu``.
 
-    With the compiled kernels the QP is handed over factored: ``H = L L'``, ``y = L' d``,
+    With the compiled kernels the QP is solved factored: ``H = L L'``, ``y = L' d``,
     ``min 1/2 y'y + f'y  s.t.  bl <= M y <= bu`` with ``M = [I; A] L^-T`` and ``f = L^-1 g``
-    (``_kernels.qp_transform``, vectorised). Same constraint rows in the same order, so the
-    multipliers and DAQP's warm-start flags are those of the original QP. DAQP's own setup
-    factors a dense ``H`` in scalar loops; given the identity it skips that, and the
-    transform is done once per iteration for the up to three QPs (warm, cold, elastic) an
-    iteration may solve (docs/design.md, "Speed", has the measured gain).
+    (``_kernels.qp_transform``, vectorised, once per iteration for the up to three QPs an
+    iteration may solve), by the compiled dual active-set solver ``_kernels.dual_qp``
+    (``_dualqp.c``: Goldfarb and Idnani's dual method, DAQP's row flags, soft rows and
+    tolerances, without DAQP's per-call set-up). Same constraint rows in the same order, so
+    the multipliers and the warm-start flags are those of the original QP. Without the
+    kernels, DAQP solves the direct QP (docs/design.md, "Speed", has the measured gains).
     """
 
     __slots__ = ("A", "H", "L", "M", "f", "g")
@@ -150,21 +154,36 @@ class _QP:
     def solve(
         self, bu: FloatArray, bl: FloatArray, sense: NDArray[np.int32]
     ) -> tuple[FloatArray, int, FloatArray]:
-        """One DAQP solve; ``(d, flag, lam)``."""
+        """One QP solve from the working set in ``sense``; ``(d, flag, lam)`` (DAQP's flags)."""
         if self.L is None or _kernels is None:
             d, _, flag, info = daqp.solve(self.H, self.g, self.A, bu, bl, sense)
             return d, int(flag), np.asarray(info["lam"], dtype=float)
         n = self.f.shape[0]
-        # a fresh identity each call: DAQP takes its arguments as writable buffers
-        y, _, flag, info = daqp.solve(np.eye(n), self.f, self.M, bu, bl, sense)
+        y = np.empty(n)
+        lam = np.empty(bu.shape[0])
+        flag, _ = _kernels.dual_qp(self.M, self.f, bu, bl, sense, y, lam, RHO_SOFT, PRIMAL_TOL, QP_MAX_ITER)
+        if flag == _QP_CYCLING or (flag == _DAQP_INFEASIBLE and bool((sense & _SOFT).any())):
+            # the compiled solver cycled, or proved an elastic QP infeasible (rounding, with many
+            # soft rows active, can mislead it; that proof is rare and its cost small): DAQP decides
+            y, _, flag, info = daqp.solve(np.eye(n), self.f, self.M, bu, bl, sense)
+            y = np.ascontiguousarray(y, dtype=float)
+            lam = np.asarray(info["lam"], dtype=float)
         d = np.empty(n)
-        _kernels.back_subst(self.L, np.ascontiguousarray(y, dtype=float), d)
-        return d, int(flag), np.asarray(info["lam"], dtype=float)
+        _kernels.back_subst(self.L, y, d)
+        return d, int(flag), lam
 
 
 FACTORED = True
-"""Hand DAQP the factored QP (see :class:`_QP`) when the compiled kernels are built."""
+"""Solve the QP factored (see :class:`_QP`) when the compiled kernels are built."""
 
+RHO_SOFT = 1e-6
+"""Weight of a soft row's slack: penalty ``s^2 / (2 RHO_SOFT)`` on the scaled row (DAQP's default)."""
+PRIMAL_TOL = 1e-6
+"""Largest violation of a scaled QP row that counts as met (DAQP's default)."""
+QP_MAX_ITER = 400
+"""Working-set changes of one QP before the compiled solver reports cycling."""
+_QP_CYCLING = -4
+_SOFT = 8
 
 
 def solve(
@@ -234,7 +253,6 @@ def solve(
     warm: NDArray[np.int32] | None = None
     axis = np.full(2 * prob.k, -1, dtype=np.int32)  # separating axis memory per sole pair
     polish_failed = False
-    elastic_next = False
     warm_soft: NDArray[np.int32] | None = None
     radius = trust if trust is not None else 0.0
     tscale = np.ones(n)
@@ -260,13 +278,14 @@ def solve(
             np.subtract(prob.b_lin, prob.A_lin @ z, out=bu[n + 3 : n + 3 + n_lin])
         np.subtract(clr, gap, out=bl[n + 3 + n_lin :])
         flag = -10
-        if elastic_next:
-            pass  # the last elastic step left the goal rows far from met: no hard QP this time
+        after_soft = warm_soft is not None
+        if after_soft:
+            pass  # after an elastic step, the elastic QP first (the hard one below if it may do)
         elif warm is not None:
             # warm start from the last active set; a cold start decides only when the warm
             # start itself failed (an infeasible QP is infeasible from any working set)
             d, flag, lam = qp.solve(bu, bl, warm)
-        if flag < 0 and flag != _DAQP_INFEASIBLE and not elastic_next:
+        if flag < 0 and flag != _DAQP_INFEASIBLE and not after_soft:
             d, flag, lam = qp.solve(bu, bl, sense)
         soft_violated = False
         if flag < 0:
@@ -285,10 +304,15 @@ def solve(
                 break
         Jr = A[:3]
         res = math.sqrt(float(r @ r))
-        # after an elastic step that met less than half of the goal rows' linear model, the
-        # next QP is most likely infeasible too: go straight to the elastic one
-        r_lin = r + Jr @ d
-        elastic_next = soft_violated and math.sqrt(float(r_lin @ r_lin)) > 0.5 * res
+        if soft_violated and after_soft:
+            r_lin = r + Jr @ d
+            if math.sqrt(float(r_lin @ r_lin)) <= _HARD_AGAIN * res:
+                # the elastic step met the goal rows' linear model: the hard QP, from its
+                # working set, is most likely feasible again
+                d2, flag2, lam2 = qp.solve(bu, bl, _warm_sense(sense, lam, n, n + 3))
+                if flag2 >= 0:
+                    d, flag, lam = d2, flag2, lam2
+                    soft_violated = False
         # multipliers of the goal position rows (KKT: grad V + J' lam = 0), for the curvature
         mu = np.asarray(lam[n : n + 2], dtype=float) if not soft_violated else np.zeros(2)
         warm = None if soft_violated else _warm_sense(sense, lam, n, n + 3)

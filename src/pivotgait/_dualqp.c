@@ -1,0 +1,380 @@
+/*
+ * A dense dual active-set QP solver (Goldfarb and Idnani's dual method) for the QPs of the SQP,
+ * which solvers/sqp.py hands over factored (H = L L', y = L' d):
+ *
+ *     min 1/2 y'y + f'y   s.t.   bl <= M y <= bu   (row by row; rows flagged as in DAQP)
+ *
+ * - Rows are scaled to unit norm; the working set W is kept with the Cholesky factor R of its
+ *   Gram matrix N_W N_W' (added by a column, removed by Givens rotations).
+ * - Start: the equality rows, then the warm rows (DQP_ACTIVE, side by DQP_LOWER), skipping rows
+ *   that depend on those already in; inequality rows with a negative multiplier are dropped one
+ *   at a time (the most negative first) until the working set is dual feasible.
+ * - Iteration: the most violated row p (scaled violation > primal_tol) enters, by partial steps
+ *   that drop a blocking row when one of W's multipliers reaches zero; no blocking row and no
+ *   primal progress (p depends on W) proves the QP infeasible.
+ * - Soft rows (DQP_SOFT) get a slack s each with the penalty s^2 / (2 rho_soft) on the scaled
+ *   row, as an extra variable t = s / sqrt(rho_soft) with unit weight (the objective stays
+ *   1/2 x'x): DAQP's formulation, so that its elastic steps carry over.
+ * - Output: y, and the multipliers lam of the original (unscaled) rows, positive for an active
+ *   upper bound and negative for an active lower one (DAQP's convention).
+ *
+ * tests/test_kernels.py checks solutions, multipliers and flags against DAQP on random QPs.
+ * Cost per iteration: one pass over M (the violations) and O(|W| n) for the projection; the
+ * hot loops are compiled for AVX2 as well, chosen at run time.
+ */
+#include "_dualqp.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DQP_CLONES __attribute__((target_clones("avx2", "default")))
+#define DQP_REASSOC __attribute__((optimize("associative-math", "no-signed-zeros", "no-trapping-math")))
+#else
+#define DQP_CLONES
+#define DQP_REASSOC
+#endif
+
+#define DQP_DEPENDENT 1e-10 /* squared norm of a row's part outside span(W): below = dependent */
+#define DQP_BLOCKING 1e-12  /* a multiplier direction below this does not block */
+
+typedef struct {
+    int n, m, N;     /* variables, rows, variables with the slacks */
+    int cap;         /* largest working set (N) */
+    double *A;       /* m x N scaled rows (slack entries included), row-major */
+    double *At;      /* the same, column-major (N x m), for the violations */
+    double *nrm;     /* row norms */
+    double *bu, *bl; /* scaled bounds, +-INFINITY when absent */
+    double *x;       /* (y, t), N */
+    double *fN;      /* f padded with zeros for the slacks, N */
+    double *R;       /* Cholesky factor of the Gram matrix, column j at R + j cap, rows 0..j */
+    double *u;       /* multipliers of the scaled working rows */
+    double *g, *w, *r, *z, *v;
+    int *W;  /* working rows (2 cap: the second half is scratch) */
+    int *sg; /* +1: upper bound active, -1: lower (2 cap, likewise) */
+    int *eq; /* row is an equality */
+    int *inW;
+    int nw;
+} Dqp;
+
+DQP_CLONES DQP_REASSOC static double dqp_dot(const double *a, const double *b, int n) {
+    double s = 0.0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+/* v = A x over all rows, four columns of At at a time */
+DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
+    const int m = q->m, N = q->N;
+    double *v = q->v;
+    for (int i = 0; i < m; i++) v[i] = 0.0;
+    int k = 0;
+    for (; k + 4 <= N; k += 4) {
+        const double *c0 = q->At + (size_t)k * m, *c1 = c0 + m, *c2 = c1 + m, *c3 = c2 + m;
+        const double x0 = q->x[k], x1 = q->x[k + 1], x2 = q->x[k + 2], x3 = q->x[k + 3];
+        for (int i = 0; i < m; i++) v[i] += x0 * c0[i] + x1 * c1[i] + x2 * c2[i] + x3 * c3[i];
+    }
+    for (; k < N; k++) {
+        const double *c = q->At + (size_t)k * m;
+        const double xk = q->x[k];
+        for (int i = 0; i < m; i++) v[i] += xk * c[i];
+    }
+}
+
+/* For the row a (side sgn): g = N_W n, w = R^-T g, r = R^-1 w (= G^-1 N_W n) and, when asked,
+ * z = n - N_W' r (the part of n outside span(N_W)). */
+DQP_CLONES static void dqp_project(Dqp *q, const double *a, int sgn, int want_z) {
+    const int nw = q->nw, N = q->N, cap = q->cap;
+    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * N, a, N);
+    for (int j = 0; j < nw; j++) {
+        const double *Rj = q->R + (size_t)j * cap;
+        q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
+    }
+    double *t = q->r;
+    for (int j = 0; j < nw; j++) t[j] = q->w[j];
+    for (int j = nw - 1; j >= 0; j--) { /* back substitution by columns */
+        const double *Rj = q->R + (size_t)j * cap;
+        const double rj = t[j] / Rj[j];
+        t[j] = rj;
+        for (int i = 0; i < j; i++) t[i] -= Rj[i] * rj;
+    }
+    if (!want_z) return;
+    for (int k = 0; k < N; k++) q->z[k] = sgn * a[k];
+    for (int j = 0; j < nw; j++) {
+        const double *aj = q->A + (size_t)q->W[j] * N;
+        const double c = q->sg[j] * q->r[j];
+        for (int k = 0; k < N; k++) q->z[k] -= c * aj[k];
+    }
+}
+
+/* W += row p (side sgn), with w from dqp_project and zz = |z|^2 its new pivot squared */
+static void dqp_append(Dqp *q, int p, int sgn, double zz) {
+    const int j = q->nw;
+    double *Rj = q->R + (size_t)j * q->cap;
+    for (int i = 0; i < j; i++) Rj[i] = q->w[i];
+    Rj[j] = sqrt(zz);
+    q->W[j] = p;
+    q->sg[j] = sgn;
+    q->inW[p] = 1;
+    q->nw++;
+}
+
+/* W -= slot k: the later columns shift left, Givens rotations restore the triangle */
+static void dqp_drop(Dqp *q, int k) {
+    const int cap = q->cap;
+    q->inW[q->W[k]] = 0;
+    for (int j = k; j < q->nw - 1; j++) {
+        memcpy(q->R + (size_t)j * cap, q->R + (size_t)(j + 1) * cap, sizeof(double) * (size_t)(j + 2));
+        q->W[j] = q->W[j + 1];
+        q->sg[j] = q->sg[j + 1];
+        q->u[j] = q->u[j + 1];
+    }
+    q->nw--;
+    for (int j = k; j < q->nw; j++) {
+        double *Rj = q->R + (size_t)j * cap;
+        const double a = Rj[j], b = Rj[j + 1], h = hypot(a, b);
+        const double c = a / h, s = b / h;
+        Rj[j] = h;
+        Rj[j + 1] = 0.0;
+        for (int i = j + 1; i < q->nw; i++) {
+            double *Ri = q->R + (size_t)i * cap;
+            const double t1 = Ri[j], t2 = Ri[j + 1];
+            Ri[j] = c * t1 + s * t2;
+            Ri[j + 1] = -s * t1 + c * t2;
+        }
+    }
+}
+
+/* R afresh from the working rows (the updates' rounding errors grow where soft rows make the
+ * Gram matrix ill-conditioned); a row found dependent on those before it leaves W */
+static void dqp_refactor(Dqp *q) {
+    const int nw = q->nw, N = q->N;
+    int *rows = q->W + q->cap, *sides = q->sg + q->cap; /* the scratch halves of W and sg */
+    for (int j = 0; j < nw; j++) rows[j] = q->W[j], sides[j] = q->sg[j];
+    for (int j = 0; j < nw; j++) q->inW[rows[j]] = 0;
+    q->nw = 0;
+    for (int j = 0; j < nw; j++) {
+        const double *a = q->A + (size_t)rows[j] * N;
+        dqp_project(q, a, sides[j], 1);
+        const double zz = dqp_dot(q->z, q->z, N);
+        if (zz < DQP_DEPENDENT) continue;
+        dqp_append(q, rows[j], sides[j], zz);
+    }
+}
+
+/* the working set's multipliers from its KKT system: u = -G^-1 (b_W + N_W f) */
+static void dqp_multipliers(Dqp *q) {
+    const int nw = q->nw, N = q->N, cap = q->cap;
+    for (int j = 0; j < nw; j++) {
+        const int p = q->W[j];
+        const double b = q->sg[j] > 0 ? q->bu[p] : -q->bl[p];
+        q->g[j] = -(b + q->sg[j] * dqp_dot(q->A + (size_t)p * N, q->fN, N));
+    }
+    for (int j = 0; j < nw; j++) {
+        const double *Rj = q->R + (size_t)j * cap;
+        q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
+    }
+    for (int j = 0; j < nw; j++) q->u[j] = q->w[j];
+    for (int j = nw - 1; j >= 0; j--) {
+        const double *Rj = q->R + (size_t)j * cap;
+        const double uj = q->u[j] / Rj[j];
+        q->u[j] = uj;
+        for (int i = 0; i < j; i++) q->u[i] -= Rj[i] * uj;
+    }
+}
+
+/* whether x lies on the working rows' bounds (to primal_tol): the updates' rounding drifts */
+static int dqp_working_rows_met(const Dqp *q, double tol) {
+    for (int j = 0; j < q->nw; j++) {
+        const int p = q->W[j];
+        const double b = q->sg[j] > 0 ? q->bu[p] : q->bl[p];
+        if (fabs(q->v[p] - b) > tol) return 0;
+    }
+    return 1;
+}
+
+/* the multipliers afresh; while an inequality's is negative, the most negative row leaves W */
+static void dqp_dual_feasible(Dqp *q) {
+    for (;;) {
+        dqp_multipliers(q);
+        int worst = -1;
+        double most = -DQP_BLOCKING;
+        for (int j = 0; j < q->nw; j++)
+            if (!q->eq[q->W[j]] && q->u[j] < most) {
+                most = q->u[j];
+                worst = j;
+            }
+        if (worst < 0) return;
+        dqp_drop(q, worst);
+    }
+}
+
+/* x = -f - N_W' u */
+static void dqp_primal(Dqp *q) {
+    const int N = q->N;
+    for (int k = 0; k < N; k++) q->x[k] = -q->fN[k];
+    for (int j = 0; j < q->nw; j++) {
+        const double *a = q->A + (size_t)q->W[j] * q->N;
+        const double c = q->sg[j] * q->u[j];
+        for (int k = 0; k < N; k++) q->x[k] -= c * a[k];
+    }
+}
+
+int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, const double *bl,
+              const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+              int *iterations) {
+    int nsoft = 0;
+    for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
+    Dqp Q, *q = &Q;
+    const int N = n + nsoft;
+    q->n = n;
+    q->m = m;
+    q->N = N;
+    q->cap = N > 0 ? N : 1;
+    const size_t cap = (size_t)q->cap;
+    const size_t nd = 2 * (size_t)m * N + 4 * (size_t)m + 3 * (size_t)N + cap * cap + 5 * cap + 1;
+    double *mem = (double *)malloc(nd * sizeof(double));
+    int *imem = (int *)calloc(2 * (size_t)m + 4 * cap + 1, sizeof(int));
+    if (!mem || !imem) {
+        free(mem);
+        free(imem);
+        return DQP_NO_MEMORY;
+    }
+    double *pp = mem;
+    q->A = pp, pp += (size_t)m * N;
+    q->At = pp, pp += (size_t)m * N;
+    q->nrm = pp, pp += m;
+    q->bu = pp, pp += m;
+    q->bl = pp, pp += m;
+    q->v = pp, pp += m;
+    q->x = pp, pp += N;
+    q->fN = pp, pp += N;
+    q->z = pp, pp += N;
+    q->R = pp, pp += cap * cap;
+    q->u = pp, pp += cap;
+    q->g = pp, pp += cap;
+    q->w = pp, pp += cap;
+    q->r = pp, pp += cap;
+    q->eq = imem;
+    q->inW = imem + m;
+    q->W = imem + 2 * (size_t)m;
+    q->sg = q->W + 2 * cap;
+    q->nw = 0;
+    const double cs = sqrt(rho_soft);
+    int js = n;
+    for (int i = 0; i < m; i++) {
+        const double *a = M + (size_t)i * n;
+        double *ai = q->A + (size_t)i * N;
+        double s = sqrt(dqp_dot(a, a, n));
+        if (!(s > 1e-14)) s = 1.0; /* a zero row stays zero: its bounds decide alone */
+        q->nrm[i] = s;
+        for (int k = 0; k < n; k++) ai[k] = a[k] / s;
+        for (int k = n; k < N; k++) ai[k] = 0.0;
+        if (sense[i] & DQP_SOFT) ai[js++] = -cs;
+        q->bu[i] = bu[i] >= 1e29 ? INFINITY : bu[i] / s;
+        q->bl[i] = bl[i] <= -1e29 ? -INFINITY : bl[i] / s;
+        q->eq[i] = (sense[i] & DQP_IMMUTABLE) && (sense[i] & DQP_ACTIVE);
+    }
+    for (int i = 0; i < m; i++)
+        for (int k = 0; k < N; k++) q->At[(size_t)k * m + i] = q->A[(size_t)i * N + k];
+    for (int k = 0; k < N; k++) q->fN[k] = k < n ? f[k] : 0.0;
+
+    /* the starting working set: equalities first, then the warm rows */
+    for (int pass = 0; pass < 2; pass++) {
+        for (int i = 0; i < m && q->nw < N; i++) {
+            const int warm = !q->eq[i] && (sense[i] & DQP_ACTIVE);
+            if (!(pass == 0 ? q->eq[i] : warm)) continue;
+            const int sgn = (warm && (sense[i] & DQP_LOWER)) ? -1 : 1;
+            if (warm && !isfinite(sgn > 0 ? q->bu[i] : q->bl[i])) continue;
+            const double *a = q->A + (size_t)i * N;
+            dqp_project(q, a, sgn, 1);
+            const double zz = dqp_dot(q->z, q->z, N);
+            if (zz < DQP_DEPENDENT) continue;
+            dqp_append(q, i, sgn, zz);
+        }
+    }
+    dqp_dual_feasible(q);
+    dqp_primal(q);
+
+    int flag = DQP_OPTIMAL, it = 0, refined = 0, fresh = 0;
+    for (;;) {
+        dqp_rows_times_x(q);
+        int p = -1, sgn = 0;
+        double worst = primal_tol;
+        for (int i = 0; i < m; i++) {
+            if (q->inW[i]) continue;
+            const double vi = q->v[i];
+            if (vi - q->bu[i] > worst) worst = vi - q->bu[i], p = i, sgn = 1;
+            if (q->bl[i] - vi > worst) worst = q->bl[i] - vi, p = i, sgn = -1;
+        }
+        if (p < 0) {
+            if (refined >= 2 || dqp_working_rows_met(q, primal_tol)) break; /* primal feasible: optimal */
+            /* x has drifted off a working row (soft rows make the Gram matrix ill-conditioned):
+             * R, the multipliers (dual feasible) and x afresh from the working rows, and look
+             * again (twice at most: on the SQP's QPs the drift is harmless, and more rounds
+             * could cycle) */
+            refined++;
+            dqp_refactor(q);
+            dqp_dual_feasible(q);
+            dqp_primal(q);
+            continue;
+        }
+        const double *ap = q->A + (size_t)p * N;
+        const double bp = sgn > 0 ? q->bu[p] : -q->bl[p];
+        double up = 0.0;
+        for (;;) { /* partial steps until p enters */
+            if (++it > max_iter) {
+                flag = DQP_ITERATION_LIMIT;
+                goto out;
+            }
+            dqp_project(q, ap, sgn, 1);
+            const double zz = dqp_dot(q->z, q->z, N);
+            const double sp = sgn * dqp_dot(ap, q->x, N) - bp;
+            /* p outside span(W) moves x toward it; a full W (nw = N) spans everything */
+            const double t_primal = (q->nw < q->cap && zz > DQP_DEPENDENT * 1e-2) ? sp / zz : INFINITY;
+            double t_dual = INFINITY;
+            int kb = -1;
+            for (int j = 0; j < q->nw; j++) {
+                if (q->eq[q->W[j]] || q->r[j] <= DQP_BLOCKING) continue;
+                const double tj = q->u[j] / q->r[j];
+                if (tj < t_dual) t_dual = tj, kb = j;
+            }
+            const double t = t_primal < t_dual ? t_primal : t_dual;
+            if (!isfinite(t)) {
+                if (fresh || nsoft == 0) {
+                    flag = DQP_INFEASIBLE; /* proved with a fresh factor: no row can give way */
+                    goto out;
+                }
+                /* the proof is rounding-sensitive where soft rows make the Gram matrix
+                 * ill-conditioned: once per solve, go on from a fresh factor and multipliers */
+                fresh = 1;
+                dqp_refactor(q);
+                dqp_dual_feasible(q);
+                dqp_primal(q);
+                break;
+            }
+            for (int k = 0; k < N; k++) q->x[k] -= t * q->z[k];
+            for (int j = 0; j < q->nw; j++) q->u[j] -= t * q->r[j];
+            up += t;
+            if (t_primal <= t_dual) {
+                dqp_append(q, p, sgn, zz);
+                q->u[q->nw - 1] = up;
+                break;
+            }
+            q->u[kb] = 0.0;
+            dqp_drop(q, kb);
+        }
+    }
+out:
+    for (int k = 0; k < n; k++) y[k] = q->x[k];
+    for (int i = 0; i < m; i++) lam[i] = 0.0;
+    for (int j = 0; j < q->nw; j++) lam[q->W[j]] = q->sg[j] * q->u[j] / q->nrm[q->W[j]];
+    if (flag == DQP_OPTIMAL)
+        for (int k = n; k < N; k++)
+            if (fabs(q->x[k]) * cs > primal_tol) flag = DQP_SOFT_OPTIMAL;
+    *iterations = it;
+    free(mem);
+    free(imem);
+    return flag;
+}

@@ -1,0 +1,22 @@
+/* A dense dual active-set QP solver for the SQP's factored QPs (see _dualqp.c). */
+#ifndef PIVOTGAIT_DUALQP_H
+#define PIVOTGAIT_DUALQP_H
+
+/* Row flags, the same bits as DAQP's sense array (so that warm starts carry over). */
+#define DQP_ACTIVE 1
+#define DQP_LOWER 2
+#define DQP_IMMUTABLE 4
+#define DQP_SOFT 8
+
+/* Exit flags (DAQP's numbering). */
+#define DQP_OPTIMAL 1
+#define DQP_SOFT_OPTIMAL 2
+#define DQP_INFEASIBLE (-1)
+#define DQP_ITERATION_LIMIT (-4)
+#define DQP_NO_MEMORY (-100)
+
+int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, const double *bl,
+              const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+              int *iterations);
+
+#endif
