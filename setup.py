@@ -11,7 +11,7 @@ setup(
         Extension(
             "pivotgait._kernels",
             sources=["src/pivotgait/_kernels.c", "src/pivotgait/_dualqp.c"],
-            depends=["src/pivotgait/_dualqp.h"],
+            depends=["src/pivotgait/_dualqp.h", "src/pivotgait/_sqploop.c"],
             optional=True,
         )
     ]

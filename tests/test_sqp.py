@@ -63,3 +63,46 @@ def test_too_few_steps_end_as_infeasible_quickly():
     assert not sol.success and sol.status == "infeasible"
     assert sol.iterations < 30
     assert sol.goal_error > 0.5
+
+
+@pytest.mark.skipif(sqp._kernels is None, reason="pivotgait._kernels not built")
+def test_compiled_loop_follows_the_python_loop(monkeypatch):
+    """``_kernels.sqp`` (``_sqploop.c``) runs the same iteration as the Python loop: over the
+    solves of 12 random plans (every start of the k search, trust-region retries included), the
+    same status and iteration count, and the same point where the solve succeeds."""
+    import pivotgait
+
+    rng = np.random.default_rng(3)
+    pairs = []
+    original = sqp.solve
+
+    def both(prob, z0, **kw):
+        monkeypatch.setattr(sqp, "COMPILED_LOOP", False)
+        ref = original(prob, z0, **kw)
+        monkeypatch.setattr(sqp, "COMPILED_LOOP", True)
+        fast = original(prob, z0, **kw)
+        pairs.append((ref, fast))
+        return fast
+
+    monkeypatch.setattr(sqp, "solve", both)
+    for _ in range(12):
+        goal = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-np.pi, np.pi))
+        pivotgait.plan(goal)
+    assert len(pairs) > 40
+    assert any(f.status == "infeasible" for _, f in pairs) and any(f.success for _, f in pairs)
+    same = [r.status == f.status and r.iterations == f.iterations for r, f in pairs]
+    assert np.mean(same) >= 0.95  # rounding may tip a rare decision, not more
+    for ref, fast in pairs:
+        if ref.success and fast.success and ref.iterations == fast.iterations:
+            assert fast.z == pytest.approx(ref.z, abs=1e-6)
+            assert fast.objective == pytest.approx(ref.objective, rel=1e-9)
+            assert fast.goal_error <= 1e-6
+
+
+@pytest.mark.skipif(sqp._kernels is None, reason="pivotgait._kernels not built")
+def test_compiled_loop_rejects_inconsistent_buffers():
+    prob = _problem()
+    z = initial_guess(prob)
+    with pytest.raises(ValueError, match="buffer sizes"):
+        sqp._kernels.sqp(2 * prob.k, z, prob._prm, prob._pd_c, prob._Ly_c, prob._yc_c, prob._A_lin_c,
+                         prob._b_lin_c, prob.lb, prob.ub, np.ones(prob.n), np.zeros(3))  # fmt: skip

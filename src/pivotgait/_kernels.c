@@ -203,37 +203,13 @@ static double objective_value(const double *z, const double *prm, const double *
     return V;
 }
 
-/* evaluate(z, prm, pd, Ly, mu, r, A, g, H, gap) -> V
- *   A: (3 + n_lin + 2k, n) constraint matrix whose rows 0..2 (goal Jacobian) and the last 2k
- *      (clearance Jacobian) are written; the linear rows in between are left untouched. */
-static PyObject *py_evaluate(PyObject *self, PyObject *args) {
-    (void)self;
-    int n2, n_lin, curv;
-    Py_buffer bz, bprm, bpd, bLy, byc, bmu, br, bA, bg, bH, bgap, bax;
-    if (!PyArg_ParseTuple(args, "iiiy*y*y*y*y*y*w*w*w*w*w*w*", &n2, &n_lin, &curv, &bz, &bprm, &bpd, &bLy,
-                          &byc, &bmu, &br, &bA, &bg, &bH, &bgap, &bax))
-        return NULL;
-    PyObject *ret = NULL;
-    const double *z = (const double *)bz.buf, *prm = (const double *)bprm.buf, *pd = (const double *)bpd.buf;
-    const double *Ly = (const double *)bLy.buf, *mu = (const double *)bmu.buf, *yc = (const double *)byc.buf;
-    double *r = (double *)br.buf, *A = (double *)bA.buf, *g = (double *)bg.buf, *H = (double *)bH.buf;
-    double *gap = (double *)bgap.buf;
-    int *axis = (bax.len >= (Py_ssize_t)(n2 * sizeof(int))) ? (int *)bax.buf : NULL;
-    int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
-    int nrows = 3 + n_lin + n2;
-    if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
-        bpd.len < (Py_ssize_t)(n2 * sizeof(double)) || bLy.len < (Py_ssize_t)((size_t)(n2 + 2) * n * sizeof(double)) ||
-        byc.len < (Py_ssize_t)((n2 + 2) * sizeof(double)) || bmu.len < (Py_ssize_t)(2 * sizeof(double)) || br.len < (Py_ssize_t)(3 * sizeof(double)) ||
-        bA.len < (Py_ssize_t)((size_t)nrows * n * sizeof(double)) || bg.len < (Py_ssize_t)(n * sizeof(double)) ||
-        bH.len < (Py_ssize_t)((size_t)n * n * sizeof(double)) || bgap.len < (Py_ssize_t)(n2 * sizeof(double))) {
-        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.evaluate: buffer sizes do not match k and n");
-        goto done;
-    }
+/* The evaluation of py_evaluate (below) at z, callable from C: r, A's goal and clearance rows,
+ * g, H, gap and *V_out; returns -1 when out of memory, else 0. */
+static int eval_core(int n2, int n_lin, int n, int curv, const double *z, const double *prm, const double *pd,
+                     const double *Ly, const double *yc, const double *mu, double *r, double *A, double *g,
+                     double *H, double *gap, int *axis, double *V_out) {
     Chain c;
-    if (chain_alloc(&c, n2, n) != 0) {
-        PyErr_NoMemory();
-        goto done;
-    }
+    if (chain_alloc(&c, n2, n) != 0) return -1;
     chain_eval(&c, z, prm, Ly, yc);
     /* goal residual and Jacobian */
     r[0] = c.fx[n2] - prm[P_GX];
@@ -329,6 +305,41 @@ static PyObject *py_evaluate(PyObject *self, PyObject *args) {
         for (int i = 0; i < n; i++) row[i] += gr[2] * ya[i] + gr[5] * yb[i];
     }
     chain_free(&c);
+    *V_out = V;
+    return 0;
+}
+
+/* evaluate(z, prm, pd, Ly, mu, r, A, g, H, gap) -> V
+ *   A: (3 + n_lin + 2k, n) constraint matrix whose rows 0..2 (goal Jacobian) and the last 2k
+ *      (clearance Jacobian) are written; the linear rows in between are left untouched. */
+static PyObject *py_evaluate(PyObject *self, PyObject *args) {
+    (void)self;
+    int n2, n_lin, curv;
+    Py_buffer bz, bprm, bpd, bLy, byc, bmu, br, bA, bg, bH, bgap, bax;
+    if (!PyArg_ParseTuple(args, "iiiy*y*y*y*y*y*w*w*w*w*w*w*", &n2, &n_lin, &curv, &bz, &bprm, &bpd, &bLy,
+                          &byc, &bmu, &br, &bA, &bg, &bH, &bgap, &bax))
+        return NULL;
+    PyObject *ret = NULL;
+    const double *z = (const double *)bz.buf, *prm = (const double *)bprm.buf, *pd = (const double *)bpd.buf;
+    const double *Ly = (const double *)bLy.buf, *mu = (const double *)bmu.buf, *yc = (const double *)byc.buf;
+    double *r = (double *)br.buf, *A = (double *)bA.buf, *g = (double *)bg.buf, *H = (double *)bH.buf;
+    double *gap = (double *)bgap.buf;
+    int *axis = (bax.len >= (Py_ssize_t)(n2 * sizeof(int))) ? (int *)bax.buf : NULL;
+    int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
+    int nrows = 3 + n_lin + n2;
+    if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
+        bpd.len < (Py_ssize_t)(n2 * sizeof(double)) || bLy.len < (Py_ssize_t)((size_t)(n2 + 2) * n * sizeof(double)) ||
+        byc.len < (Py_ssize_t)((n2 + 2) * sizeof(double)) || bmu.len < (Py_ssize_t)(2 * sizeof(double)) || br.len < (Py_ssize_t)(3 * sizeof(double)) ||
+        bA.len < (Py_ssize_t)((size_t)nrows * n * sizeof(double)) || bg.len < (Py_ssize_t)(n * sizeof(double)) ||
+        bH.len < (Py_ssize_t)((size_t)n * n * sizeof(double)) || bgap.len < (Py_ssize_t)(n2 * sizeof(double))) {
+        PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.evaluate: buffer sizes do not match k and n");
+        goto done;
+    }
+    double V;
+    if (eval_core(n2, n_lin, n, curv, z, prm, pd, Ly, yc, mu, r, A, g, H, gap, axis, &V) != 0) {
+        PyErr_NoMemory();
+        goto done;
+    }
     ret = PyFloat_FromDouble(V);
 done:
     PyBuffer_Release(&bz);
@@ -344,6 +355,38 @@ done:
     PyBuffer_Release(&bgap);
     PyBuffer_Release(&bax);
     return ret;
+}
+
+/* The l1 merit terms of py_merit (below) at z, callable from C:
+ * out = (V, infeasibility, |r|, min gap, max linear row); r3 (when not NULL) = the goal residual.
+ * Returns -1 when out of memory, else 0. */
+static int merit_core(int n2, int n, int n_lin, const double *z, const double *prm, const double *pd,
+                      const double *Ly, const double *yc, const double *Al, const double *bl, double clr,
+                      double *out, double *r3) {
+    Chain c;
+    if (chain_alloc(&c, n2, n) != 0) return -1;
+    chain_eval(&c, z, prm, Ly, yc);
+    double r0 = c.fx[n2] - prm[P_GX], r1 = c.fy[n2] - prm[P_GY], r2 = c.sig[n2] - prm[P_GTH];
+    double infeas = fabs(r0) + fabs(r1) + fabs(r2);
+    double gmin = INFINITY;
+    for (int q = 0; q < n2; q++) {
+        double gq = sat_pair(&c, prm, q, NULL, NULL);
+        if (gq < gmin) gmin = gq;
+        if (clr - gq > 0) infeas += clr - gq;
+    }
+    double lmax = -INFINITY;
+    for (int i = 0; i < n_lin; i++) {
+        const double *row = Al + (size_t)i * n;
+        double v = -bl[i];
+        for (int j = 0; j < n; j++) v += row[j] * z[j];
+        if (v > lmax) lmax = v;
+        if (v > 0) infeas += v;
+    }
+    double V = objective_value(z, prm, pd, n2, n);
+    chain_free(&c);
+    out[0] = V, out[1] = infeas, out[2] = sqrt(r0 * r0 + r1 * r1 + r2 * r2), out[3] = gmin, out[4] = lmax;
+    if (r3) r3[0] = r0, r3[1] = r1, r3[2] = r2;
+    return 0;
 }
 
 /* merit(z, prm, pd, Ly, Alin, blin, clr) -> (V, infeasibility, |r|, min gap, max linear violation) */
@@ -366,31 +409,12 @@ static PyObject *py_merit(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.merit: buffer sizes do not match k and n");
         goto done;
     }
-    Chain c;
-    if (chain_alloc(&c, n2, n) != 0) {
+    double o[5];
+    if (merit_core(n2, n, n_lin, z, prm, pd, Ly, yc, Al, bl, clr, o, NULL) != 0) {
         PyErr_NoMemory();
         goto done;
     }
-    chain_eval(&c, z, prm, Ly, yc);
-    double r0 = c.fx[n2] - prm[P_GX], r1 = c.fy[n2] - prm[P_GY], r2 = c.sig[n2] - prm[P_GTH];
-    double infeas = fabs(r0) + fabs(r1) + fabs(r2);
-    double gmin = INFINITY;
-    for (int q = 0; q < n2; q++) {
-        double gq = sat_pair(&c, prm, q, NULL, NULL);
-        if (gq < gmin) gmin = gq;
-        if (clr - gq > 0) infeas += clr - gq;
-    }
-    double lmax = -INFINITY;
-    for (int i = 0; i < n_lin; i++) {
-        const double *row = Al + (size_t)i * n;
-        double v = -bl[i];
-        for (int j = 0; j < n; j++) v += row[j] * z[j];
-        if (v > lmax) lmax = v;
-        if (v > 0) infeas += v;
-    }
-    double V = objective_value(z, prm, pd, n2, n);
-    chain_free(&c);
-    ret = Py_BuildValue("(ddddd)", V, infeas, sqrt(r0 * r0 + r1 * r1 + r2 * r2), gmin, lmax);
+    ret = Py_BuildValue("(ddddd)", o[0], o[1], o[2], o[3], o[4]);
 done:
     PyBuffer_Release(&bz);
     PyBuffer_Release(&bprm);
@@ -504,6 +528,49 @@ PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int 
     }
 }
 
+/* The transform of py_qp_transform (below), callable from C: 0, 1 (not positive definite) or
+ * -1 (out of memory). floor_ = NAN: H is factored as it is. */
+static int transform_core(const double *H, const double *A, const double *g, double *L, double *M, double *f,
+                          int n, int m, double floor_) {
+    int status = 0;
+    double *X = NULL, *sym = NULL;
+    if (isnan(floor_)) {
+        memcpy(L, H, (size_t)n * n * sizeof(double));
+        if (cholesky_fails(L, n)) return 1;
+    } else {
+        double tau;
+        sym = (double *)malloc((size_t)n * n * sizeof(double) + 1);
+        if (!sym) return -1;
+        if (!pd_shift(H, sym, L, n, floor_, &tau)) {
+            free(sym);
+            return 1;
+        }
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0.0;
+    /* X = [I, A', g] (n x (n + m + 1)), solved in place, then M = X[:, :n+m]' and f = X[:, -1] */
+    int R = n + m + 1;
+    X = (double *)malloc((size_t)n * R * sizeof(double) + 1);
+    if (!X) {
+        status = -1;
+        goto out;
+    }
+    for (int i = 0; i < n; i++) {
+        double *Xi = X + (size_t)i * R;
+        for (int r = 0; r < n; r++) Xi[r] = (r == i) ? 1.0 : 0.0;
+        for (int r = 0; r < m; r++) Xi[n + r] = A[(size_t)r * n + i];
+        Xi[n + m] = g[i];
+    }
+    forward_subst_many(L, X, n, R);
+    for (int r = 0; r < n + m; r++)
+        for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
+    for (int i = 0; i < n; i++) f[i] = X[(size_t)i * R + n + m];
+out:
+    free(X);
+    free(sym);
+    return status;
+}
+
 /* qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1: with H = L L' (Cholesky; 1 = not positive
  * definite), M = [I; A] L^-T and f = L^-1 g, so that the QP
  *     min 1/2 d'H d + g'd  s.t.  bl <= [d; A d] <= bu
@@ -517,7 +584,6 @@ static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
     double floor_ = NAN;
     if (!PyArg_ParseTuple(args, "y*y*y*w*w*w*|d", &bH, &bA, &bg, &bL, &bM, &bf, &floor_)) return NULL;
     PyObject *ret = NULL;
-    double *X = NULL, *sym = NULL;
     int n = (int)(bg.len / (Py_ssize_t)sizeof(double));
     int m = n > 0 ? (int)(bA.len / ((Py_ssize_t)sizeof(double) * n)) : 0;
     if (n <= 0 || bH.len != (Py_ssize_t)sizeof(double) * n * n || bL.len != bH.len ||
@@ -526,49 +592,14 @@ static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.qp_transform: inconsistent shapes");
         goto done;
     }
-    const double *H = (const double *)bH.buf, *A = (const double *)bA.buf, *g = (const double *)bg.buf;
-    double *L = (double *)bL.buf, *M = (double *)bM.buf, *f = (double *)bf.buf;
-    if (isnan(floor_)) {
-        memcpy(L, H, (size_t)n * n * sizeof(double));
-        if (cholesky_fails(L, n)) {
-            ret = PyLong_FromLong(1);
-            goto done;
-        }
-    } else {
-        double tau;
-        sym = (double *)malloc((size_t)n * n * sizeof(double) + 1);
-        if (!sym) {
-            PyErr_NoMemory();
-            goto done;
-        }
-        if (!pd_shift(H, sym, L, n, floor_, &tau)) {
-            ret = PyLong_FromLong(1);
-            goto done;
-        }
-    }
-    for (int i = 0; i < n; i++)
-        for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0.0;
-    /* X = [I, A', g] (n x (n + m + 1)), solved in place, then M = X[:, :n+m]' and f = X[:, -1] */
-    int R = n + m + 1;
-    X = (double *)malloc((size_t)n * R * sizeof(double) + 1);
-    if (!X) {
+    const int st = transform_core((const double *)bH.buf, (const double *)bA.buf, (const double *)bg.buf,
+                                  (double *)bL.buf, (double *)bM.buf, (double *)bf.buf, n, m, floor_);
+    if (st < 0) {
         PyErr_NoMemory();
         goto done;
     }
-    for (int i = 0; i < n; i++) {
-        double *Xi = X + (size_t)i * R;
-        for (int r = 0; r < n; r++) Xi[r] = (r == i) ? 1.0 : 0.0;
-        for (int r = 0; r < m; r++) Xi[n + r] = A[(size_t)r * n + i];
-        Xi[n + m] = g[i];
-    }
-    forward_subst_many(L, X, n, R);
-    for (int r = 0; r < n + m; r++)
-        for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
-    for (int i = 0; i < n; i++) f[i] = X[(size_t)i * R + n + m];
-    ret = PyLong_FromLong(0);
+    ret = PyLong_FromLong(st);
 done:
-    free(X);
-    free(sym);
     PyBuffer_Release(&bH);
     PyBuffer_Release(&bA);
     PyBuffer_Release(&bg);
@@ -642,6 +673,9 @@ done:
     return ret;
 }
 
+/* the compiled SQP loop (a file of its own for reading; it uses the static kernels above) */
+#include "_sqploop.c"
+
 static PyMethodDef methods[] = {
     {"evaluate", py_evaluate, METH_VARARGS,
      "evaluate(n2, n_lin, curvature, z, params, p_desired, Ly, yaw_const, mu, r, A, g, H, gap, axis) -> V"},
@@ -651,6 +685,8 @@ static PyMethodDef methods[] = {
     {"qp_transform", py_qp_transform, METH_VARARGS,
      "qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; "
      "1: H not PD; floor: shift H to PD first, as make_pd)"},
+    {"sqp", py_sqp, METH_VARARGS,
+     "sqp(n2, z, prm, pd, Ly, yc, Alin, blin, lb, ub, tscale, opt) -> (status, iterations, goal_error, objective)"},
     {"dual_qp", py_dual_qp, METH_VARARGS,
      "dual_qp(M, f, bu, bl, sense, y, lam, rho_soft, primal_tol, max_iter) -> (flag, iterations)"},
     {"back_subst", py_back_subst, METH_VARARGS, "back_subst(L, y, d): d = L^-T y"},

@@ -223,6 +223,11 @@ def solve(
         (converged but a limit is off by more than the tolerances).
     """
     prob = problem
+    if COMPILED_LOOP and not record and _kernels is not None and FACTORED and prob.compiled:
+        sol = _solve_compiled(prob, z0, max_iter=max_iter, goal_tol=goal_tol, accept_tol=accept_tol,
+                              opt_tol=opt_tol, trust=trust)  # fmt: skip
+        if sol is not None:
+            return sol
     z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
     n = prob.n
     nu = 10.0
@@ -438,6 +443,49 @@ def solve(
         goal_error=viol["goal"],
         objective=prob.merit_terms(z, clearance_m=clr)[0],
         history=history,
+    )
+
+
+COMPILED_LOOP = True
+"""Run :func:`solve`'s loop compiled (``_kernels.sqp``, ``_sqploop.c``) when the kernels are
+built and no objective history is asked for; the Python loop below is the reference."""
+
+_STATUS = ("solved", "infeasible", "stalled", "max_iter", "limit")
+_FALLBACK = -1
+
+
+def _solve_compiled(
+    prob: Problem, z0: FloatArray, *, max_iter: int, goal_tol: float, accept_tol: float, opt_tol: float,
+    trust: float | None,
+) -> Solution | None:
+    """:func:`solve` by the compiled loop; None when that loop hands over to the Python one."""
+    assert _kernels is not None
+    z = np.array(np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub), dtype=float)
+    tscale = np.ones(prob.n)
+    tscale[prob.n_p : prob.n_p + prob.n_lam] = prob.objective.length_scale_m
+    opt = np.array(
+        [
+            max_iter, goal_tol, accept_tol, opt_tol, math.nan if trust is None else trust,
+            prob.robot.clearance_m, CLEARANCE_MARGIN_M, _PD_FLOOR, RHO_SOFT, PRIMAL_TOL, QP_MAX_ITER,
+            STALL_ITERATIONS, STALL_GAIN, STUCK_ITERATIONS, _SMALL_TRUST, _HARD_AGAIN,
+        ],
+        dtype=float,
+    )  # fmt: skip
+    code, iterations, goal_error, objective = _kernels.sqp(
+        2 * prob.k, z, prob._prm, prob._pd_c, prob._Ly_c, prob._yc_c, prob._A_lin_c, prob._b_lin_c,
+        np.ascontiguousarray(prob.lb, dtype=float), np.ascontiguousarray(prob.ub, dtype=float), tscale, opt,
+    )  # fmt: skip
+    if code == _FALLBACK:
+        return None
+    return Solution(
+        problem=prob,
+        z=z,
+        success=code == 0,
+        status=_STATUS[code],
+        iterations=iterations,
+        goal_error=goal_error,
+        objective=objective,
+        history=[],
     )
 
 
