@@ -13,8 +13,10 @@
  *   that drop a blocking row when one of W's multipliers reaches zero; no blocking row and no
  *   primal progress (p depends on W) proves the QP infeasible.
  * - Soft rows (DQP_SOFT) get a slack s each with the penalty s^2 / (2 rho_soft) on the scaled
- *   row, as an extra variable t = s / sqrt(rho_soft) with unit weight (the objective stays
- *   1/2 x'x): DAQP's formulation, so that its elastic steps carry over.
+ *   row (DAQP's formulation, so that its elastic steps carry over): a variable t = s / sqrt(rho)
+ *   with unit weight, which is kept implicit. At the optimum t is nonzero only on a working
+ *   row j, where t_j = sqrt(rho) sg_j u_j; so the Gram matrix gains rho on a soft row's diagonal,
+ *   a soft working row's value is a_j'y - rho sg_j u_j, and everything else works in y alone.
  * - Output: y, and the multipliers lam of the original (unscaled) rows, positive for an active
  *   upper bound and negative for an active lower one (DAQP's convention).
  *
@@ -40,20 +42,22 @@
 #define DQP_BLOCKING 1e-12  /* a multiplier direction below this does not block */
 
 typedef struct {
-    int n, m, N;     /* variables, rows, variables with the slacks */
-    int cap;         /* largest working set (N) */
-    double *A;       /* m x N scaled rows (slack entries included), row-major */
-    double *At;      /* the same, column-major (N x m), for the violations */
+    int n, m;        /* variables, rows */
+    int cap;         /* largest working set: n plus the soft rows */
+    double rho;      /* soft rows' slack weight */
+    double *A;       /* m x n scaled rows, row-major */
+    double *At;      /* the same, column-major (n x m), for the violations */
     double *nrm;     /* row norms */
     double *bu, *bl; /* scaled bounds, +-INFINITY when absent */
-    double *x;       /* (y, t), N */
-    double *fN;      /* f padded with zeros for the slacks, N */
+    double *x;       /* y, n */
+    double *fN;      /* f, n */
     double *R;       /* Cholesky factor of the Gram matrix, column j at R + j cap, rows 0..j */
     double *u;       /* multipliers of the scaled working rows */
     double *g, *w, *r, *z, *v;
     int *W;  /* working rows (2 cap: the second half is scratch) */
     int *sg; /* +1: upper bound active, -1: lower (2 cap, likewise) */
     int *eq; /* row is an equality */
+    int *soft;
     int *inW;
     int nw;
 } Dqp;
@@ -66,7 +70,7 @@ DQP_CLONES DQP_REASSOC static double dqp_dot(const double *a, const double *b, i
 
 /* v = A x over all rows, four columns of At at a time */
 DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
-    const int m = q->m, N = q->N;
+    const int m = q->m, N = q->n;
     double *v = q->v;
     for (int i = 0; i < m; i++) v[i] = 0.0;
     int k = 0;
@@ -82,11 +86,13 @@ DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
     }
 }
 
-/* For the row a (side sgn): g = N_W n, w = R^-T g, r = R^-1 w (= G^-1 N_W n) and, when asked,
- * z = n - N_W' r (the part of n outside span(N_W)). */
-DQP_CLONES static void dqp_project(Dqp *q, const double *a, int sgn, int want_z) {
-    const int nw = q->nw, N = q->N, cap = q->cap;
-    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * N, a, N);
+/* For row p (side sgn): g = N_W n, w = R^-T g, r = R^-1 w (= G^-1 N_W n) and, when asked, z =
+ * n - N_W' r (the part of n outside span(N_W)): its y part in q->z, |z|^2 (slacks included)
+ * returned (else 0). */
+DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
+    const int nw = q->nw, n = q->n, cap = q->cap;
+    const double *a = q->A + (size_t)p * n;
+    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
     for (int j = 0; j < nw; j++) {
         const double *Rj = q->R + (size_t)j * cap;
         q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
@@ -99,13 +105,16 @@ DQP_CLONES static void dqp_project(Dqp *q, const double *a, int sgn, int want_z)
         t[j] = rj;
         for (int i = 0; i < j; i++) t[i] -= Rj[i] * rj;
     }
-    if (!want_z) return;
-    for (int k = 0; k < N; k++) q->z[k] = sgn * a[k];
+    if (!want_z) return 0.0;
+    for (int k = 0; k < n; k++) q->z[k] = sgn * a[k];
+    double slack = q->soft[p] ? q->rho : 0.0; /* |z|^2 of the implicit slack parts */
     for (int j = 0; j < nw; j++) {
-        const double *aj = q->A + (size_t)q->W[j] * N;
+        const double *aj = q->A + (size_t)q->W[j] * n;
         const double c = q->sg[j] * q->r[j];
-        for (int k = 0; k < N; k++) q->z[k] -= c * aj[k];
+        for (int k = 0; k < n; k++) q->z[k] -= c * aj[k];
+        if (q->soft[q->W[j]]) slack += q->rho * q->r[j] * q->r[j];
     }
+    return dqp_dot(q->z, q->z, n) + slack;
 }
 
 /* W += row p (side sgn), with w from dqp_project and zz = |z|^2 its new pivot squared */
@@ -149,15 +158,13 @@ static void dqp_drop(Dqp *q, int k) {
 /* R afresh from the working rows (the updates' rounding errors grow where soft rows make the
  * Gram matrix ill-conditioned); a row found dependent on those before it leaves W */
 static void dqp_refactor(Dqp *q) {
-    const int nw = q->nw, N = q->N;
+    const int nw = q->nw;
     int *rows = q->W + q->cap, *sides = q->sg + q->cap; /* the scratch halves of W and sg */
     for (int j = 0; j < nw; j++) rows[j] = q->W[j], sides[j] = q->sg[j];
     for (int j = 0; j < nw; j++) q->inW[rows[j]] = 0;
     q->nw = 0;
     for (int j = 0; j < nw; j++) {
-        const double *a = q->A + (size_t)rows[j] * N;
-        dqp_project(q, a, sides[j], 1);
-        const double zz = dqp_dot(q->z, q->z, N);
+        const double zz = dqp_project(q, rows[j], sides[j], 1);
         if (zz < DQP_DEPENDENT) continue;
         dqp_append(q, rows[j], sides[j], zz);
     }
@@ -165,11 +172,11 @@ static void dqp_refactor(Dqp *q) {
 
 /* the working set's multipliers from its KKT system: u = -G^-1 (b_W + N_W f) */
 static void dqp_multipliers(Dqp *q) {
-    const int nw = q->nw, N = q->N, cap = q->cap;
+    const int nw = q->nw, n = q->n, cap = q->cap;
     for (int j = 0; j < nw; j++) {
         const int p = q->W[j];
         const double b = q->sg[j] > 0 ? q->bu[p] : -q->bl[p];
-        q->g[j] = -(b + q->sg[j] * dqp_dot(q->A + (size_t)p * N, q->fN, N));
+        q->g[j] = -(b + q->sg[j] * dqp_dot(q->A + (size_t)p * n, q->fN, n));
     }
     for (int j = 0; j < nw; j++) {
         const double *Rj = q->R + (size_t)j * cap;
@@ -189,7 +196,8 @@ static int dqp_working_rows_met(const Dqp *q, double tol) {
     for (int j = 0; j < q->nw; j++) {
         const int p = q->W[j];
         const double b = q->sg[j] > 0 ? q->bu[p] : q->bl[p];
-        if (fabs(q->v[p] - b) > tol) return 0;
+        const double val = q->v[p] - (q->soft[p] ? q->rho * q->sg[j] * q->u[j] : 0.0);
+        if (fabs(val - b) > tol) return 0;
     }
     return 1;
 }
@@ -212,10 +220,10 @@ static void dqp_dual_feasible(Dqp *q) {
 
 /* x = -f - N_W' u */
 static void dqp_primal(Dqp *q) {
-    const int N = q->N;
+    const int N = q->n;
     for (int k = 0; k < N; k++) q->x[k] = -q->fN[k];
     for (int j = 0; j < q->nw; j++) {
-        const double *a = q->A + (size_t)q->W[j] * q->N;
+        const double *a = q->A + (size_t)q->W[j] * N;
         const double c = q->sg[j] * q->u[j];
         for (int k = 0; k < N; k++) q->x[k] -= c * a[k];
     }
@@ -227,69 +235,64 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
     int nsoft = 0;
     for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
     Dqp Q, *q = &Q;
-    const int N = n + nsoft;
     q->n = n;
     q->m = m;
-    q->N = N;
-    q->cap = N > 0 ? N : 1;
+    q->cap = n + nsoft > 0 ? n + nsoft : 1;
+    q->rho = rho_soft;
     const size_t cap = (size_t)q->cap;
-    const size_t nd = 2 * (size_t)m * N + 4 * (size_t)m + 3 * (size_t)N + cap * cap + 5 * cap + 1;
+    const size_t nd = 2 * (size_t)m * n + 4 * (size_t)m + 3 * (size_t)n + cap * cap + 5 * cap + 1;
     double *mem = (double *)malloc(nd * sizeof(double));
-    int *imem = (int *)calloc(2 * (size_t)m + 4 * cap + 1, sizeof(int));
+    int *imem = (int *)calloc(3 * (size_t)m + 4 * cap + 1, sizeof(int));
     if (!mem || !imem) {
         free(mem);
         free(imem);
         return DQP_NO_MEMORY;
     }
     double *pp = mem;
-    q->A = pp, pp += (size_t)m * N;
-    q->At = pp, pp += (size_t)m * N;
+    q->A = pp, pp += (size_t)m * n;
+    q->At = pp, pp += (size_t)m * n;
     q->nrm = pp, pp += m;
     q->bu = pp, pp += m;
     q->bl = pp, pp += m;
     q->v = pp, pp += m;
-    q->x = pp, pp += N;
-    q->fN = pp, pp += N;
-    q->z = pp, pp += N;
+    q->x = pp, pp += n;
+    q->fN = pp, pp += n;
+    q->z = pp, pp += n;
     q->R = pp, pp += cap * cap;
     q->u = pp, pp += cap;
     q->g = pp, pp += cap;
     q->w = pp, pp += cap;
     q->r = pp, pp += cap;
     q->eq = imem;
-    q->inW = imem + m;
-    q->W = imem + 2 * (size_t)m;
+    q->soft = imem + m;
+    q->inW = imem + 2 * (size_t)m;
+    q->W = imem + 3 * (size_t)m;
     q->sg = q->W + 2 * cap;
     q->nw = 0;
-    const double cs = sqrt(rho_soft);
-    int js = n;
     for (int i = 0; i < m; i++) {
         const double *a = M + (size_t)i * n;
-        double *ai = q->A + (size_t)i * N;
+        double *ai = q->A + (size_t)i * n;
         double s = sqrt(dqp_dot(a, a, n));
         if (!(s > 1e-14)) s = 1.0; /* a zero row stays zero: its bounds decide alone */
         q->nrm[i] = s;
         for (int k = 0; k < n; k++) ai[k] = a[k] / s;
-        for (int k = n; k < N; k++) ai[k] = 0.0;
-        if (sense[i] & DQP_SOFT) ai[js++] = -cs;
         q->bu[i] = bu[i] >= 1e29 ? INFINITY : bu[i] / s;
         q->bl[i] = bl[i] <= -1e29 ? -INFINITY : bl[i] / s;
         q->eq[i] = (sense[i] & DQP_IMMUTABLE) && (sense[i] & DQP_ACTIVE);
+        q->soft[i] = (sense[i] & DQP_SOFT) != 0;
     }
     for (int i = 0; i < m; i++)
-        for (int k = 0; k < N; k++) q->At[(size_t)k * m + i] = q->A[(size_t)i * N + k];
-    for (int k = 0; k < N; k++) q->fN[k] = k < n ? f[k] : 0.0;
+        for (int k = 0; k < n; k++) q->At[(size_t)k * m + i] = q->A[(size_t)i * n + k];
+    for (int k = 0; k < n; k++) q->fN[k] = f[k];
 
     /* the starting working set: equalities first, then the warm rows */
     for (int pass = 0; pass < 2; pass++) {
-        for (int i = 0; i < m && q->nw < N; i++) {
+        for (int i = 0; i < m && q->nw < q->cap; i++) {
             const int warm = !q->eq[i] && (sense[i] & DQP_ACTIVE);
             if (!(pass == 0 ? q->eq[i] : warm)) continue;
             const int sgn = (warm && (sense[i] & DQP_LOWER)) ? -1 : 1;
             if (warm && !isfinite(sgn > 0 ? q->bu[i] : q->bl[i])) continue;
-            const double *a = q->A + (size_t)i * N;
-            dqp_project(q, a, sgn, 1);
-            const double zz = dqp_dot(q->z, q->z, N);
+            const double zz = dqp_project(q, i, sgn, 1);
             if (zz < DQP_DEPENDENT) continue;
             dqp_append(q, i, sgn, zz);
         }
@@ -302,7 +305,7 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
         dqp_rows_times_x(q);
         int p = -1, sgn = 0;
         double worst = primal_tol;
-        for (int i = 0; i < m; i++) {
+        for (int i = 0; i < m; i++) { /* a row out of W has no slack: its value is a'y */
             if (q->inW[i]) continue;
             const double vi = q->v[i];
             if (vi - q->bu[i] > worst) worst = vi - q->bu[i], p = i, sgn = 1;
@@ -320,18 +323,18 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
             dqp_primal(q);
             continue;
         }
-        const double *ap = q->A + (size_t)p * N;
+        const double *ap = q->A + (size_t)p * n;
         const double bp = sgn > 0 ? q->bu[p] : -q->bl[p];
+        const double own = q->soft[p] ? q->rho : 0.0; /* p's slack: its value drops by rho up */
         double up = 0.0;
         for (;;) { /* partial steps until p enters */
             if (++it > max_iter) {
                 flag = DQP_ITERATION_LIMIT;
                 goto out;
             }
-            dqp_project(q, ap, sgn, 1);
-            const double zz = dqp_dot(q->z, q->z, N);
-            const double sp = sgn * dqp_dot(ap, q->x, N) - bp;
-            /* p outside span(W) moves x toward it; a full W (nw = N) spans everything */
+            const double zz = dqp_project(q, p, sgn, 1);
+            const double sp = sgn * dqp_dot(ap, q->x, n) - own * up - bp;
+            /* p outside span(W) moves x toward it; a full W spans everything */
             const double t_primal = (q->nw < q->cap && zz > DQP_DEPENDENT * 1e-2) ? sp / zz : INFINITY;
             double t_dual = INFINITY;
             int kb = -1;
@@ -354,7 +357,7 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
                 dqp_primal(q);
                 break;
             }
-            for (int k = 0; k < N; k++) q->x[k] -= t * q->z[k];
+            for (int k = 0; k < n; k++) q->x[k] -= t * q->z[k];
             for (int j = 0; j < q->nw; j++) q->u[j] -= t * q->r[j];
             up += t;
             if (t_primal <= t_dual) {
@@ -369,10 +372,12 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
 out:
     for (int k = 0; k < n; k++) y[k] = q->x[k];
     for (int i = 0; i < m; i++) lam[i] = 0.0;
-    for (int j = 0; j < q->nw; j++) lam[q->W[j]] = q->sg[j] * q->u[j] / q->nrm[q->W[j]];
-    if (flag == DQP_OPTIMAL)
-        for (int k = n; k < N; k++)
-            if (fabs(q->x[k]) * cs > primal_tol) flag = DQP_SOFT_OPTIMAL;
+    for (int j = 0; j < q->nw; j++) {
+        const int p = q->W[j];
+        lam[p] = q->sg[j] * q->u[j] / q->nrm[p];
+        /* a soft row gave way: its slack rho u is beyond the tolerance */
+        if (flag == DQP_OPTIMAL && q->soft[p] && fabs(q->rho * q->u[j]) > primal_tol) flag = DQP_SOFT_OPTIMAL;
+    }
     *iterations = it;
     free(mem);
     free(imem);

@@ -182,6 +182,13 @@ def _solve_k(
     tried: list[Solution] = []
     guesses = [("line", False), ("turn", False), ("turn", True)]
     solve = _solver(method, record=record, solve_fn=solve_fn)
+    made: dict[tuple[str, bool], FloatArray] = {}
+
+    def guess(shape: str, backward: bool) -> FloatArray:
+        """The rough guess of that shape, made once per k (the near-miss retries reuse it)."""
+        if (shape, backward) not in made:
+            made[shape, backward] = initial_guess(prob, shape=shape, backward=backward, path=path)
+        return made[shape, backward].copy()
 
     def attempt(first: SolveFn, z0: FloatArray) -> Solution:
         """One start (continued once when :func:`_continue` says so), kept in ``tried``."""
@@ -200,7 +207,7 @@ def _solve_k(
     for shape, backward in guesses:
         if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
             break  # far from the goal with every rough guess: this k is out of reach
-        sol = attempt(solve, initial_guess(prob, shape=shape, backward=backward, path=path))
+        sol = attempt(solve, guess(shape, backward))
         if sol.success:
             return sol, tried
         if method == "paper" and shape == "turn":
@@ -215,7 +222,7 @@ def _solve_k(
                 break  # not very near, before or with the first region
             boxed = functools.partial(sqp_solver.solve, trust=radius, record=record)
             for shape, backward in shapes:
-                sol = attempt(boxed, initial_guess(prob, shape=shape, backward=backward))
+                sol = attempt(boxed, guess(shape, backward))
                 if sol.success:
                     return sol, tried
     return None, tried
