@@ -31,7 +31,7 @@
 #include <string.h>
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define DQP_CLONES __attribute__((target_clones("avx2", "default")))
+#define DQP_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #define DQP_REASSOC __attribute__((optimize("associative-math", "no-signed-zeros", "no-trapping-math")))
 #else
 #define DQP_CLONES
@@ -92,7 +92,21 @@ DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
 DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
     const int nw = q->nw, n = q->n, cap = q->cap;
     const double *a = q->A + (size_t)p * n;
-    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
+    int j0 = 0;
+    for (; j0 + 4 <= nw; j0 += 4) { /* g = N_W a, four rows at a time (one pass over a) */
+        const double *a0 = q->A + (size_t)q->W[j0] * n, *a1 = q->A + (size_t)q->W[j0 + 1] * n;
+        const double *a2 = q->A + (size_t)q->W[j0 + 2] * n, *a3 = q->A + (size_t)q->W[j0 + 3] * n;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (int k = 0; k < n; k++) {
+            const double ak = a[k];
+            s0 += a0[k] * ak, s1 += a1[k] * ak, s2 += a2[k] * ak, s3 += a3[k] * ak;
+        }
+        q->g[j0] = (double)(sgn * q->sg[j0]) * s0;
+        q->g[j0 + 1] = (double)(sgn * q->sg[j0 + 1]) * s1;
+        q->g[j0 + 2] = (double)(sgn * q->sg[j0 + 2]) * s2;
+        q->g[j0 + 3] = (double)(sgn * q->sg[j0 + 3]) * s3;
+    }
+    for (; j0 < nw; j0++) q->g[j0] = (double)(sgn * q->sg[j0]) * dqp_dot(q->A + (size_t)q->W[j0] * n, a, n);
     for (int j = 0; j < nw; j++) {
         const double *Rj = q->R + (size_t)j * cap;
         q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
@@ -108,11 +122,20 @@ DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
     if (!want_z) return 0.0;
     for (int k = 0; k < n; k++) q->z[k] = sgn * a[k];
     double slack = q->soft[p] ? q->rho : 0.0; /* |z|^2 of the implicit slack parts */
-    for (int j = 0; j < nw; j++) {
+    for (int j = 0; j < nw; j++)
+        if (q->soft[q->W[j]]) slack += q->rho * q->r[j] * q->r[j];
+    int j = 0;
+    for (; j + 4 <= nw; j += 4) { /* z -= N_W' (sg r), four rows at a time (one pass over z) */
+        const double *a0 = q->A + (size_t)q->W[j] * n, *a1 = q->A + (size_t)q->W[j + 1] * n;
+        const double *a2 = q->A + (size_t)q->W[j + 2] * n, *a3 = q->A + (size_t)q->W[j + 3] * n;
+        const double c0 = q->sg[j] * q->r[j], c1 = q->sg[j + 1] * q->r[j + 1];
+        const double c2 = q->sg[j + 2] * q->r[j + 2], c3 = q->sg[j + 3] * q->r[j + 3];
+        for (int k = 0; k < n; k++) q->z[k] -= c0 * a0[k] + c1 * a1[k] + c2 * a2[k] + c3 * a3[k];
+    }
+    for (; j < nw; j++) {
         const double *aj = q->A + (size_t)q->W[j] * n;
         const double c = q->sg[j] * q->r[j];
         for (int k = 0; k < n; k++) q->z[k] -= c * aj[k];
-        if (q->soft[q->W[j]]) slack += q->rho * q->r[j] * q->r[j];
     }
     return dqp_dot(q->z, q->z, n) + slack;
 }
@@ -275,7 +298,8 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
         double s = sqrt(dqp_dot(a, a, n));
         if (!(s > 1e-14)) s = 1.0; /* a zero row stays zero: its bounds decide alone */
         q->nrm[i] = s;
-        for (int k = 0; k < n; k++) ai[k] = a[k] / s;
+        const double inv = 1.0 / s;
+        for (int k = 0; k < n; k++) ai[k] = a[k] * inv;
         q->bu[i] = bu[i] >= 1e29 ? INFINITY : bu[i] / s;
         q->bl[i] = bl[i] <= -1e29 ? -INFINITY : bl[i] / s;
         q->eq[i] = (sense[i] & DQP_IMMUTABLE) && (sense[i] & DQP_ACTIVE);
@@ -306,11 +330,11 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
         int p = -1, sgn = 0;
         double worst = primal_tol;
         for (int i = 0; i < m; i++) { /* a row out of W has no slack: its value is a'y */
-            if (q->inW[i]) continue;
-            const double vi = q->v[i];
-            if (vi - q->bu[i] > worst) worst = vi - q->bu[i], p = i, sgn = 1;
-            if (q->bl[i] - vi > worst) worst = q->bl[i] - vi, p = i, sgn = -1;
+            const double eu = q->v[i] - q->bu[i], el = q->bl[i] - q->v[i];
+            const double e = q->inW[i] ? -INFINITY : (eu >= el ? eu : el);
+            if (e > worst) worst = e, p = i;
         }
+        if (p >= 0) sgn = q->v[p] - q->bu[p] >= q->bl[p] - q->v[p] ? 1 : -1;
         if (p < 0) {
             if (refined >= 2 || dqp_working_rows_met(q, primal_tol)) break; /* primal feasible: optimal */
             /* x has drifted off a working row (soft rows make the Gram matrix ill-conditioned):

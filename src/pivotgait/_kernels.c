@@ -426,8 +426,17 @@ done:
     return ret;
 }
 
+/* hot loops compiled for x86-64-v3 (AVX2, FMA) as well, chosen at run time */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define PG_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#define PG_REASSOC __attribute__((optimize("associative-math", "no-signed-zeros", "no-trapping-math")))
+#else
+#define PG_CLONES
+#define PG_REASSOC
+#endif
+
 /* in-place Cholesky test of the n x n matrix a (lower triangle used, overwritten); 0 when PD */
-static int cholesky_fails(double *a, int n) {
+PG_CLONES PG_REASSOC static int cholesky_fails(double *a, int n) {
     for (int j = 0; j < n; j++) {
         double d = a[(size_t)j * n + j];
         for (int k = 0; k < j; k++) d -= a[(size_t)j * n + k] * a[(size_t)j * n + k];
@@ -503,11 +512,6 @@ done:
     return ret;
 }
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define PG_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define PG_CLONES
-#endif
 
 /* X <- L^-1 X for a row-major lower-triangular L (n x n) and X (n x R) with R right-hand sides
  * in its contiguous dimension: each update is an axpy over the R columns, which the compiler
