@@ -229,15 +229,13 @@ static int dqp_working_rows_met(const Dqp *q, double tol) {
 static void dqp_dual_feasible(Dqp *q) {
     for (;;) {
         dqp_multipliers(q);
-        int worst = -1;
-        double most = -DQP_BLOCKING;
-        for (int j = 0; j < q->nw; j++)
-            if (!q->eq[q->W[j]] && q->u[j] < most) {
-                most = q->u[j];
-                worst = j;
+        int dropped = 0;
+        for (int j = q->nw - 1; j >= 0; j--) /* every negative one at once, from the back */
+            if (!q->eq[q->W[j]] && q->u[j] < -DQP_BLOCKING) {
+                dqp_drop(q, j);
+                dropped++;
             }
-        if (worst < 0) return;
-        dqp_drop(q, worst);
+        if (!dropped) return;
     }
 }
 
