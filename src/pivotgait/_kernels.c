@@ -517,7 +517,9 @@ done:
  * in its contiguous dimension: each update is an axpy over the R columns, which the compiler
  * vectorises (AVX2 where the CPU has it, chosen at run time). The transform below spends its
  * time here. */
-PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int R) {
+PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int R, int ident) {
+    /* the first `ident` columns of X start as the identity: row j of L^-1 there is zero past
+     * column j, so those zeros are skipped (a third of the work for ident = n = R / 2) */
     for (int i = 0; i < n; i++) {
         double *Xi = X + (size_t)i * R;
         const double *Li = L + (size_t)i * n;
@@ -525,7 +527,9 @@ PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int 
             const double l = Li[j];
             if (l == 0.0) continue;
             const double *Xj = X + (size_t)j * R;
-            for (int r = 0; r < R; r++) Xi[r] -= l * Xj[r];
+            const int head = j < ident ? j + 1 : ident;
+            for (int r = 0; r < head; r++) Xi[r] -= l * Xj[r];
+            for (int r = ident; r < R; r++) Xi[r] -= l * Xj[r];
         }
         const double inv = 1.0 / Li[i];
         for (int r = 0; r < R; r++) Xi[r] *= inv;
@@ -565,7 +569,7 @@ static int transform_core(const double *H, const double *A, const double *g, dou
         for (int r = 0; r < m; r++) Xi[n + r] = A[(size_t)r * n + i];
         Xi[n + m] = g[i];
     }
-    forward_subst_many(L, X, n, R);
+    forward_subst_many(L, X, n, R, n);
     for (int r = 0; r < n + m; r++)
         for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
     for (int i = 0; i < n; i++) f[i] = X[(size_t)i * R + n + m];
