@@ -1,4 +1,4 @@
-"""The default solver: sequential quadratic programming with DAQP (Fig. 4, solved exactly).
+"""The default solver: sequential quadratic programming (Fig. 4, solved exactly).
 
 It keeps the structure of Fig. 4: every iteration makes a Newton-Raphson step
 on the goal (``J_k d = -e``, the ``J^+ K_p e`` part) and uses the remaining
@@ -19,10 +19,13 @@ met with the limits (too few SoW), the QP's soft goal rows absorb the
 violation; the residual then stalls and the solver reports ``"infeasible"``
 quickly instead of grinding.
 
-Cost per iteration: one compiled evaluation (:meth:`Problem.evaluate`), one or
-two DAQP solves warm-started from the last active set (an elastic step far from
-the goal rows goes straight to the elastic QP next time), and a few compiled
-merit evaluations; docs/design.md ("The two solvers") has the measured figures.
+Per iteration: one evaluation (:meth:`Problem.evaluate`), one or two QP solves
+warm-started from the last active set (after an elastic step the elastic QP
+first), and a few merit evaluations. With the compiled kernels the whole loop
+runs in C (``_kernels.sqp``: ``_sqploop.c``, with the dual active-set QP solver
+of ``_dualqp.c``); the loop below is its reference, and runs without the kernels
+(with DAQP) or with ``record=True``. docs/design.md ("The two solvers") has the
+measured figures.
 """
 
 from __future__ import annotations
