@@ -250,9 +250,63 @@ static void dqp_primal(Dqp *q) {
     }
 }
 
+/* the scaled rows from M, given by rows (Mt == NULL: M row-major, m x n) or by columns (Mt,
+ * column k at Mt + k ld, as the transform leaves it) */
+DQP_CLONES static void dqp_rows_from(Dqp *q, const double *M, const double *Mt, int ld) {
+    const int n = q->n, m = q->m;
+    if (!Mt) {
+        for (int i = 0; i < m; i++) {
+            const double *a = M + (size_t)i * n;
+            double *ai = q->A + (size_t)i * n;
+            double s = sqrt(dqp_dot(a, a, n));
+            if (!(s > 1e-14)) s = 1.0; /* a zero row stays zero: its bounds decide alone */
+            q->nrm[i] = s;
+            const double inv = 1.0 / s;
+            for (int k = 0; k < n; k++) ai[k] = a[k] * inv;
+        }
+        for (int i = 0; i < m; i++)
+            for (int k = 0; k < n; k++) q->At[(size_t)k * m + i] = q->A[(size_t)i * n + k];
+        return;
+    }
+    double *ss = q->v; /* scratch: the rows' squared norms */
+    for (int i = 0; i < m; i++) ss[i] = 0.0;
+    for (int k = 0; k < n; k++) {
+        const double *c = Mt + (size_t)k * ld;
+        for (int i = 0; i < m; i++) ss[i] += c[i] * c[i];
+    }
+    for (int i = 0; i < m; i++) {
+        const double s = sqrt(ss[i]);
+        q->nrm[i] = s > 1e-14 ? s : 1.0;
+        ss[i] = 1.0 / q->nrm[i];
+    }
+    for (int k = 0; k < n; k++) {
+        const double *c = Mt + (size_t)k * ld;
+        double *ck = q->At + (size_t)k * m;
+        for (int i = 0; i < m; i++) ck[i] = c[i] * ss[i];
+    }
+    for (int k = 0; k < n; k++)
+        for (int i = 0; i < m; i++) q->A[(size_t)i * n + k] = q->At[(size_t)k * m + i];
+}
+
+static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, const double *f, const double *bu,
+                   const double *bl, const int *sense, double rho_soft, double primal_tol, int max_iter, double *y,
+                   double *lam, int *iterations);
+
 int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, const double *bl,
               const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
               int *iterations) {
+    return dqp_run(n, m, M, NULL, 0, f, bu, bl, sense, rho_soft, primal_tol, max_iter, y, lam, iterations);
+}
+
+int dqp_solve_cols(int n, int m, const double *Mt, int ld, const double *f, const double *bu, const double *bl,
+                   const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+                   int *iterations) {
+    return dqp_run(n, m, NULL, Mt, ld, f, bu, bl, sense, rho_soft, primal_tol, max_iter, y, lam, iterations);
+}
+
+static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, const double *f, const double *bu,
+                   const double *bl, const int *sense, double rho_soft, double primal_tol, int max_iter, double *y,
+                   double *lam, int *iterations) {
     int nsoft = 0;
     for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
     Dqp Q, *q = &Q;
@@ -290,21 +344,14 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
     q->W = imem + 3 * (size_t)m;
     q->sg = q->W + 2 * cap;
     q->nw = 0;
+    dqp_rows_from(q, M, Mt, ld);
     for (int i = 0; i < m; i++) {
-        const double *a = M + (size_t)i * n;
-        double *ai = q->A + (size_t)i * n;
-        double s = sqrt(dqp_dot(a, a, n));
-        if (!(s > 1e-14)) s = 1.0; /* a zero row stays zero: its bounds decide alone */
-        q->nrm[i] = s;
-        const double inv = 1.0 / s;
-        for (int k = 0; k < n; k++) ai[k] = a[k] * inv;
+        const double s = q->nrm[i];
         q->bu[i] = bu[i] >= 1e29 ? INFINITY : bu[i] / s;
         q->bl[i] = bl[i] <= -1e29 ? -INFINITY : bl[i] / s;
         q->eq[i] = (sense[i] & DQP_IMMUTABLE) && (sense[i] & DQP_ACTIVE);
         q->soft[i] = (sense[i] & DQP_SOFT) != 0;
     }
-    for (int i = 0; i < m; i++)
-        for (int k = 0; k < n; k++) q->At[(size_t)k * m + i] = q->A[(size_t)i * n + k];
     for (int k = 0; k < n; k++) q->fN[k] = f[k];
 
     /* the starting working set: equalities first, then the warm rows */

@@ -19,4 +19,9 @@ int dqp_solve(int n, int m, const double *M, const double *f, const double *bu, 
               const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
               int *iterations);
 
+/* the same QP with M given by columns: M[i][k] = Mt[k ld + i] (ld >= m) */
+int dqp_solve_cols(int n, int m, const double *Mt, int ld, const double *f, const double *bu, const double *bl,
+                   const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+                   int *iterations);
+
 #endif

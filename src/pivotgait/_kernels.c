@@ -537,9 +537,11 @@ PG_CLONES static void forward_subst_many(const double *L, double *X, int n, int 
 }
 
 /* The transform of py_qp_transform (below), callable from C: 0, 1 (not positive definite) or
- * -1 (out of memory). floor_ = NAN: H is factored as it is. */
+ * -1 (out of memory). floor_ = NAN: H is factored as it is. With Xout (n x (n + m + 1)), M is
+ * left by columns in Xout (M[r][i] = Xout[i (n + m + 1) + r], the layout of dqp_solve_cols) and
+ * the argument M is not written. */
 static int transform_core(const double *H, const double *A, const double *g, double *L, double *M, double *f,
-                          int n, int m, double floor_) {
+                          int n, int m, double floor_, double *Xout) {
     int status = 0;
     double *X = NULL, *sym = NULL;
     if (isnan(floor_)) {
@@ -558,7 +560,7 @@ static int transform_core(const double *H, const double *A, const double *g, dou
         for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0.0;
     /* X = [I, A', g] (n x (n + m + 1)), solved in place, then M = X[:, :n+m]' and f = X[:, -1] */
     int R = n + m + 1;
-    X = (double *)malloc((size_t)n * R * sizeof(double) + 1);
+    X = Xout ? Xout : (double *)malloc((size_t)n * R * sizeof(double) + 1);
     if (!X) {
         status = -1;
         goto out;
@@ -570,11 +572,12 @@ static int transform_core(const double *H, const double *A, const double *g, dou
         Xi[n + m] = g[i];
     }
     forward_subst_many(L, X, n, R, n);
-    for (int r = 0; r < n + m; r++)
-        for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
+    if (!Xout)
+        for (int r = 0; r < n + m; r++)
+            for (int i = 0; i < n; i++) M[(size_t)r * n + i] = X[(size_t)i * R + r];
     for (int i = 0; i < n; i++) f[i] = X[(size_t)i * R + n + m];
 out:
-    free(X);
+    if (X != Xout) free(X);
     free(sym);
     return status;
 }
@@ -601,7 +604,7 @@ static PyObject *py_qp_transform(PyObject *self, PyObject *args) {
         goto done;
     }
     const int st = transform_core((const double *)bH.buf, (const double *)bA.buf, (const double *)bg.buf,
-                                  (double *)bL.buf, (double *)bM.buf, (double *)bf.buf, n, m, floor_);
+                                  (double *)bL.buf, (double *)bM.buf, (double *)bf.buf, n, m, floor_, NULL);
     if (st < 0) {
         PyErr_NoMemory();
         goto done;

@@ -134,7 +134,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     const double stall_gain = opt[O_STALL_GAIN];
     /* memory: doubles, then ints */
     const size_t nd = (size_t)arows * n /* A */ + 3 /* r */ + 2 * (size_t)n /* g, d */ + 2 * (size_t)n * n /* H, L */ +
-                      (size_t)rows * n /* M */ + n /* f */ + 4 * (size_t)rows /* bu, bl, lam, lam2 */ + n2 /* gap */ +
+                      (size_t)(rows + 1) * n /* X: M by columns */ + n /* f */ + 4 * (size_t)rows /* bu, bl, lam, lam2 */ + n2 /* gap */ +
                       8 * (size_t)n /* y, zt, zs, zp, z_prev, d2, y2, scratch */ +
                       ((size_t)rows * n + 4 * (size_t)rows + 3 * (size_t)n) /* polish */ + 16;
     double *mem = (double *)malloc(nd * sizeof(double));
@@ -151,7 +151,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     double *d = pp; pp += n;
     double *H = pp; pp += (size_t)n * n;
     double *L = pp; pp += (size_t)n * n;
-    double *M = pp; pp += (size_t)rows * n;
+    double *X = pp; pp += (size_t)(rows + 1) * n;
     double *f = pp; pp += n;
     double *bu = pp; pp += rows;
     double *bl = pp; pp += rows;
@@ -189,8 +189,8 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
 #define SQ_QP(SENSE, D, FLAG, LAM)                                                                                  \
     do {                                                                                                           \
         int its_;                                                                                                  \
-        (FLAG) = dqp_solve(n, rows, M, f, bu, bl, (SENSE), opt[O_RHO_SOFT], opt[O_PRIMAL_TOL],                     \
-                           (int)opt[O_QP_MAX_ITER], y, (LAM), &its_);                                              \
+        (FLAG) = dqp_solve_cols(n, rows, X, rows + 1, f, bu, bl, (SENSE), opt[O_RHO_SOFT], opt[O_PRIMAL_TOL],     \
+                                (int)opt[O_QP_MAX_ITER], y, (LAM), &its_);                                         \
         if ((FLAG) == DQP_NO_MEMORY) {                                                                             \
             result = S_NO_MEMORY;                                                                                  \
             goto done;                                                                                             \
@@ -216,7 +216,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             result = S_NO_MEMORY;
             goto done;
         }
-        const int tr = transform_core(H, A, g, L, M, f, n, arows, opt[O_PD_FLOOR]);
+        const int tr = transform_core(H, A, g, L, NULL, f, n, arows, opt[O_PD_FLOOR], X);
         if (tr < 0) {
             result = S_NO_MEMORY;
             goto done;
