@@ -91,3 +91,21 @@ def test_input_map_matches_chain():
     p, lam = chain_from_inputs(q0, U)
     p0, lam0 = chain_from_inputs(q0, np.zeros_like(U))
     assert np.allclose(np.concatenate((p - p0, lam - lam0)), input_map(3) @ U.reshape(-1))
+
+
+def test_problem_pickles_as_its_arguments():
+    """A plan sent back by a batch worker carries its problem small and rebuilt exactly."""
+    import pickle
+
+    import pivotgait
+
+    plan = pivotgait.plan((1.5, 0.5, 0.4), turn="ccw")
+    blob = pickle.dumps(plan)
+    assert len(blob) < 10_000
+    back = pickle.loads(blob)
+    a, b = plan.solution.problem, back.solution.problem
+    assert (b.k, b.n, b.turn, b.final_stance, b.forward, b.energy) == (a.k, a.n, a.turn, a.final_stance, a.forward, a.energy)
+    for name in ("lb", "ub", "A_lin", "b_lin", "Ly", "p_desired", "_prm"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    assert back.check() == []
+    assert b.merit_terms(back.solution.z, clearance_m=0.01) == a.merit_terms(plan.solution.z, clearance_m=0.01)

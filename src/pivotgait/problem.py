@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -149,6 +149,24 @@ class Problem:
         self.integrals: SwingIntegrals = swing_integrals(robot, variant=self.objective.variant)
         self._build_linear()
         self._build_kernel_data()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle as the defining arguments; the derived matrices are rebuilt on loading (a plan
+        that a batch worker sends back carries its problem in well under 1 kB, not about 70 kB)."""
+        args = {
+            "robot": self.robot,
+            "start": self.start,
+            "goal": self.goal,
+            "k": self.k,
+            "objective": self.objective,
+            "energy": self.energy,
+            "turn": self.turn,
+            "final_stance": self.final_stance,
+            "turn_min_rad": self.turn_min_rad,
+            "forward": self.forward,
+            "turn_constraint": self.turn_constraint,
+        }
+        return (_problem_from, (args,))
 
     # -- layout ----------------------------------------------------------------------
     def unpack(self, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -508,6 +526,11 @@ class Problem:
             "linear": max(0.0, lmax),
             "clearance": max(0.0, self.robot.clearance_m - gmin),
         }
+
+
+def _problem_from(args: dict[str, Any]) -> Problem:
+    """A :class:`Problem` from its defining arguments (what :meth:`Problem.__reduce__` pickles)."""
+    return Problem(**args)
 
 
 @dataclass
