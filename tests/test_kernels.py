@@ -285,9 +285,11 @@ def test_dual_qp_matches_daqp(n, m, n_eq, soft, warm, seed):
         if f1 < 0:
             return
     assert f1 > 0
-    # soft rows: the same elastic solution to within the slack penalty's own scale (rho |lam|;
-    # whether a slack that small counts as given way, flag 2, or not, flag 1, may differ)
-    tol = 3e-5 if soft else 1e-6
+    # the same solution to within what the primal tolerance (1e-6 on a scaled row) lets either
+    # solver leave: a row violated by less than that may be active in one and not in the other;
+    # soft rows also to within the slack penalty's own scale (rho |lam|; whether a slack that
+    # small counts as given way, flag 2, or not, flag 1, may differ)
+    tol = 3e-5 if soft else 1e-5
     assert y1 == pytest.approx(y_ref, abs=tol * max(1.0, float(np.abs(y_ref).max())))
     assert soft or f1 == f0 == 1
     if not soft:

@@ -620,6 +620,15 @@ done:
     return ret;
 }
 
+/* d = L^-T y for a row-major lower-triangular L (n x n): the step d from y = L' d */
+static void back_subst_core(const double *L, const double *y, double *d, int n) {
+    for (int i = n - 1; i >= 0; i--) {
+        double s = y[i];
+        for (int j = i + 1; j < n; j++) s -= L[(size_t)j * n + i] * d[j];
+        d[i] = s / L[(size_t)i * n + i];
+    }
+}
+
 /* back_subst(L, y, d): d = L^-T y for a row-major lower-triangular L (the step from y = L' d) */
 static PyObject *py_back_subst(PyObject *self, PyObject *args) {
     (void)self;
@@ -633,11 +642,7 @@ static PyObject *py_back_subst(PyObject *self, PyObject *args) {
     }
     const double *L = (const double *)bL.buf, *y = (const double *)by.buf;
     double *d = (double *)bd.buf;
-    for (int i = n - 1; i >= 0; i--) {
-        double s = y[i];
-        for (int j = i + 1; j < n; j++) s -= L[(size_t)j * n + i] * d[j];
-        d[i] = s / L[(size_t)i * n + i];
-    }
+    back_subst_core(L, y, d, n);
     Py_INCREF(Py_None);
     ret = Py_None;
 done:

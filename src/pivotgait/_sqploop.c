@@ -74,6 +74,16 @@ static double sq_max4(const double *v) {
     return m;
 }
 
+/* out = b_lin - A_lin z - margin: the linear rows' room at z */
+static void sq_linear_slack(const SqpProblem *P, const double *z, double *out, double margin) {
+    for (int i = 0; i < P->n_lin; i++) {
+        const double *row = P->Al + (size_t)i * P->n;
+        double v = P->bl_lin[i];
+        for (int j = 0; j < P->n; j++) v -= row[j] * z[j];
+        out[i] = v - margin;
+    }
+}
+
 /* DAQP sense flags that start the next QP from the last active set (sqp._warm_sense) */
 static void sq_warm_sense(const int *base, const double *lam, int rows, int eq_lo, int eq_hi, int *out) {
     for (int i = 0; i < rows; i++) {
@@ -99,13 +109,8 @@ static int sq_polish(const SqpProblem *P, double *z, double clr, double clearanc
         memcpy(M + (size_t)n * n, A, (size_t)arows * n * sizeof(double));
         for (int i = 0; i < n; i++) bu[i] = P->ub[i] - z[i], bl[i] = P->lb[i] - z[i];
         for (int i = 0; i < 3; i++) bu[n + i] = bl[n + i] = -r[i];
-        for (int i = 0; i < P->n_lin; i++) {
-            const double *row = P->Al + (size_t)i * n;
-            double v = P->bl_lin[i];
-            for (int j = 0; j < n; j++) v -= row[j] * z[j];
-            bu[n + 3 + i] = v - 1e-9;
-            bl[n + 3 + i] = -SQ_INF;
-        }
+        sq_linear_slack(P, z, bu + n + 3, 1e-9);
+        for (int i = 0; i < P->n_lin; i++) bl[n + 3 + i] = -SQ_INF;
         for (int q = 0; q < P->n2; q++) bu[n + 3 + P->n_lin + q] = SQ_INF, bl[n + 3 + P->n_lin + q] = clr - gap[q];
         int its;
         const int flag = dqp_solve(n, rows, M, f, bu, bl, sense, 1e-6, 1e-11, 1000, d, lam, &its);
@@ -195,11 +200,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             result = S_NO_MEMORY;                                                                                  \
             goto done;                                                                                             \
         }                                                                                                          \
-        for (int i_ = n - 1; i_ >= 0; i_--) { /* D = L^-T y */                                                    \
-            double s_ = y[i_];                                                                                     \
-            for (int j_ = i_ + 1; j_ < n; j_++) s_ -= L[(size_t)j_ * n + i_] * (D)[j_];                             \
-            (D)[i_] = s_ / L[(size_t)i_ * n + i_];                                                                 \
-        }                                                                                                          \
+        back_subst_core(L, y, (D), n);                                                                             \
     } while (0)
 #define SQ_MERIT(Z, OUT, R3)                                                                                         \
     do {                                                                                                           \
@@ -235,12 +236,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             }
         }
         for (int i = 0; i < 3; i++) bu[n + i] = bl[n + i] = -r[i];
-        for (int i = 0; i < n_lin; i++) {
-            const double *row = P->Al + (size_t)i * n;
-            double v = P->bl_lin[i];
-            for (int j = 0; j < n; j++) v -= row[j] * z[j];
-            bu[n + 3 + i] = v;
-        }
+        sq_linear_slack(P, z, bu + n + 3, 0.0);
         for (int q = 0; q < n2; q++) bl[n + 3 + n_lin + q] = clr - gap[q];
         int flag = -10;
         const int after_soft = warm_soft_ok;
