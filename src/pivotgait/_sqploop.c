@@ -140,7 +140,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     /* memory: doubles, then ints */
     const size_t nd = (size_t)arows * n /* A */ + 3 /* r */ + 2 * (size_t)n /* g, d */ + 2 * (size_t)n * n /* H, L */ +
                       (size_t)(rows + 1) * n /* X: M by columns */ + n /* f */ + 4 * (size_t)rows /* bu, bl, lam, lam2 */ + n2 /* gap */ +
-                      8 * (size_t)n /* y, zt, zs, zp, z_prev, d2, y2, scratch */ +
+                      6 * (size_t)n /* y, zt, zs, zp, z_prev, d2 */ +
                       ((size_t)rows * n + 4 * (size_t)rows + 3 * (size_t)n) /* polish */ + 16;
     double *mem = (double *)malloc(nd * sizeof(double));
     int *imem = (int *)malloc((6 * (size_t)rows + (size_t)n2 + 4) * sizeof(int));
@@ -169,7 +169,6 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     double *zp = pp; pp += n;
     double *z_prev = pp; pp += n;
     double *d2 = pp; pp += n;
-    pp += 2 * (size_t)n;
     double *pwork = pp;
     int *sense = imem, *sense_soft = imem + rows, *warm = imem + 2 * (size_t)rows;
     int *warm_soft = imem + 3 * (size_t)rows, *again = imem + 4 * (size_t)rows;
