@@ -277,3 +277,21 @@ def test_progress_bar_on_a_terminal_only(tmp_path: Path, monkeypatch: pytest.Mon
     with contextlib.redirect_stderr(err):
         main(["batch", str(g), "--out", str(tmp_path / "b.jsonl")])
     assert "planning" in err.getvalue()
+
+
+def _threads_seen(goal: Any, **kw: Any) -> Any:
+    from pivotgait.planner import default_threads
+
+    return InputError(f"threads {default_threads()}")
+
+
+def test_workers_plan_on_one_thread_and_still_fork() -> None:
+    """Batch workers share out the CPUs, so each plans with threads=1; an idle planner helper
+    thread does not stop the batch from forking its workers."""
+    from pivotgait.batch import _context
+
+    pivotgait.plan(GOALS[0], threads=2)  # starts this process's helper thread
+    if sys.platform.startswith("linux"):
+        assert _context().get_start_method() == "fork"
+    got = plan_many(GOALS[:2], workers=2, plan_fn=_threads_seen)
+    assert [str(e) for e in got] == ["threads 1", "threads 1"]

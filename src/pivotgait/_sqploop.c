@@ -500,7 +500,11 @@ static PyObject *py_sqp(PyObject *self, PyObject *args) {
                     (const double *)blb.buf, (const double *)bub.buf};
     int iters = 0;
     double out2[2] = {NAN, NAN};
-    const int st = sqp_loop(&P, (const double *)bopt.buf, (const double *)bts.buf, (double *)bz.buf, &iters, out2);
+    int st;
+    /* the loop touches no Python object: other threads (a planner's helper) run meanwhile */
+    Py_BEGIN_ALLOW_THREADS
+    st = sqp_loop(&P, (const double *)bopt.buf, (const double *)bts.buf, (double *)bz.buf, &iters, out2);
+    Py_END_ALLOW_THREADS
     if (st == S_NO_MEMORY) {
         PyErr_NoMemory();
         goto done;

@@ -51,6 +51,7 @@ from typing import Any
 
 from .errors import InfeasibleError, InputError, PivotgaitError
 from .plan import Plan
+from .planner import helper_thread_idle, threads_default
 from .planner import plan as _default_plan
 from .robot import get_robot
 
@@ -129,11 +130,18 @@ class Goal:
 # running one goal (in the parent, a local worker, or a Dask worker)
 
 
-def _run_one(goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> Outcome:
+def _run_one(
+    goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any], *, worker: bool = False
+) -> Outcome:
+    """One goal; ``worker=True`` (a worker process or a Dask task) plans on one thread, as the
+    workers already share out the CPUs."""
     kw = dict(kwargs)
     if start is not None:
         kw["start"] = start
     try:
+        if worker:
+            with threads_default(1):
+                return plan_fn(goal, **kw)
         return plan_fn(goal, **kw)
     except PivotgaitError as exc:
         return exc
@@ -159,7 +167,7 @@ def _for_transport(out: Outcome) -> Outcome:
 
 
 def _dask_task(goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> Outcome:
-    return _for_transport(_run_one(goal, start, plan_fn, kwargs))
+    return _for_transport(_run_one(goal, start, plan_fn, kwargs, worker=True))
 
 
 def _worker_main(conn: Connection, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> None:
@@ -174,7 +182,7 @@ def _worker_main(conn: Connection, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -
         if msg is None:
             return
         pos, goal, start = msg
-        out = _for_transport(_run_one(goal, start, plan_fn, kwargs))
+        out = _for_transport(_run_one(goal, start, plan_fn, kwargs, worker=True))
         try:
             conn.send((pos, out))
         except (BrokenPipeError, OSError):
@@ -229,7 +237,10 @@ def _context() -> Any:
     one imports it again, about 0.25 s); forking a process that runs other threads
     is unsafe, so then, and on other platforms, workers are spawned.
     """
-    if sys.platform.startswith("linux") and threading.active_count() == 1:
+    helper = helper_thread_idle()  # the planner's own helper, idle: it holds no lock
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t is not helper]
+    main = threading.current_thread() is threading.main_thread()
+    if sys.platform.startswith("linux") and main and not others:
         return mp.get_context("fork")
     return mp.get_context("spawn")
 

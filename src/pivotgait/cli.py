@@ -76,6 +76,13 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--final-stance", choices=("parallel", "free"), default="parallel")
     p.add_argument("--k-max", type=_int_ge1, help="largest number of SoW to try")
     p.add_argument(
+        "--threads",
+        type=int,
+        choices=(1, 2),
+        help="2: a helper thread computes the k search's next starts ahead (same plan); "
+        "default: $PIVOTGAIT_THREADS, else 2 on 2+ CPUs (1 in batch workers)",
+    )
+    p.add_argument(
         "--max-distance",
         type=_positive,
         default=10.0,
@@ -131,6 +138,7 @@ def _plan_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         "final_stance": args.final_stance,
         "k_max": args.k_max,
         "max_distance_m": args.max_distance,
+        "threads": args.threads,
     }
 
 

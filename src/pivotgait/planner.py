@@ -13,10 +13,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import functools
 import math
+import os
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
@@ -45,12 +50,16 @@ __all__ = [
     "METHODS",
     "SolveFn",
     "check_options",
+    "check_threads",
+    "default_threads",
     "heading_branch",
+    "helper_thread_idle",
     "k_bounds",
     "k_search",
     "make_plan",
     "plan",
     "problems",
+    "threads_default",
     "validate_start",
 ]
 
@@ -154,6 +163,208 @@ SolveFn = Callable[[Problem, FloatArray], Solution]
 """``solve(problem, z0) -> Solution``: one local solve at a fixed k."""
 
 
+StartKey = tuple[float | None, str, bool]
+"""One start of a k: ``(trust radius or None, guess shape, backward)``."""
+
+THREADS_ENV = "PIVOTGAIT_THREADS"
+"""Environment variable with the default of ``plan(threads=...)``: ``1`` or ``2``."""
+
+
+_THREADS_HERE: contextvars.ContextVar[int | None] = contextvars.ContextVar("pivotgait_threads", default=None)
+
+
+@contextlib.contextmanager
+def threads_default(threads: int) -> Iterator[None]:
+    """Within the block, ``plan(threads=None)`` uses ``threads`` (batch workers use 1)."""
+    token = _THREADS_HERE.set(check_threads(threads))
+    try:
+        yield
+    finally:
+        _THREADS_HERE.reset(token)
+
+
+def default_threads() -> int:
+    """``plan()``'s number of threads when none is given: that of :func:`threads_default`,
+    else ``$PIVOTGAIT_THREADS``, else 2 when this process may run on 2 or more CPUs, else 1."""
+    here = _THREADS_HERE.get()
+    if here is not None:
+        return here
+    env = os.environ.get(THREADS_ENV)
+    if env is not None and env.strip():
+        return check_threads(env.strip(), source=THREADS_ENV)
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return 2 if cpus >= 2 else 1
+
+
+def check_threads(value: Any, *, source: str = "threads") -> int:
+    """``value`` as a thread count, 1 or 2; :class:`InputError` otherwise."""
+    if isinstance(value, str):
+        try:
+            value = int(value)
+        except ValueError:
+            raise InputError(f"{source} = {value!r}; valid: 1 or 2") from None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value not in (1, 2):
+        raise InputError(f"{source} = {value!r}; valid: 1 (no helper) or 2 (one helper thread)")
+    return int(value)
+
+
+class _Starts:
+    """The starts of one k, each computed once, by the search or by a helper thread.
+
+    The search (:func:`_solve_k`) asks for its starts in its own order and decides
+    after each one, as without a helper. The helper (when given) takes, ahead of
+    the search, the first start in ``order`` that nobody has taken yet; so does the
+    search while it waits for a start the helper is still computing. Every start
+    is a deterministic function of its key, so the plan does not depend on which
+    thread computed what: it equals the plan of a search without a helper. A start
+    the search does not need in the end (it succeeded earlier, or a gate skipped
+    it) is computed in vain, on the other CPU. The compiled SQP releases the GIL.
+    """
+
+    def __init__(
+        self, order: Sequence[StartKey], run: Callable[[StartKey], tuple[Solution, ...]], *, helper: bool
+    ) -> None:
+        self._can_help = helper
+        self._order = list(order)
+        self._run = run
+        self._lock = threading.Lock()
+        self._futures: dict[StartKey, Future[tuple[Solution, ...]]] = {}
+        self._skip: set[StartKey] = set()
+        self._stop = False
+        self._helping = False
+
+    def failed(self) -> None:
+        """A start failed: from now on the helper (if allowed) computes the next ones ahead.
+
+        Not before: most k are solved by their first start, and a helper making its
+        guess meanwhile would only compete with the search for the GIL.
+        """
+        if self._can_help and not self._helping:
+            self._helping = True
+            _Helper.get().submit(self)
+
+    def _claim(self) -> tuple[StartKey, Future[tuple[Solution, ...]]] | None:
+        # with the lock held
+        for key in self._order:
+            if key not in self._futures and key not in self._skip:
+                fut: Future[tuple[Solution, ...]] = Future()
+                self._futures[key] = fut
+                return key, fut
+        return None
+
+    def _compute(self, key: StartKey, fut: Future[tuple[Solution, ...]]) -> None:
+        try:
+            fut.set_result(self._run(key))
+        except BaseException as e:  # handed to whoever asks for this start
+            fut.set_exception(e)
+
+    def help(self) -> None:
+        """Take and compute spare starts until none is left or the search is done (helper thread)."""
+        while True:
+            with self._lock:
+                item = None if self._stop else self._claim()
+            if item is None:
+                return
+            self._compute(*item)
+
+    def get(self, key: StartKey) -> tuple[Solution, ...]:
+        """The solutions of one start (the solve, and its continuation if any)."""
+        while True:
+            ahead = None
+            with self._lock:
+                fut = self._futures.get(key)
+                mine = fut is None
+                if fut is None:
+                    fut = Future()
+                    self._futures[key] = fut
+                elif not fut.done() and self._helping:
+                    ahead = self._claim()  # work ahead while the helper finishes this start
+            if mine:
+                self._compute(key, fut)
+            elif ahead is not None:
+                self._compute(*ahead)
+                continue
+            return fut.result()
+
+    def skip(self, keys: Sequence[StartKey]) -> None:
+        """Starts the search will not ask for (a gate closed)."""
+        with self._lock:
+            self._skip.update(keys)
+
+    def close(self) -> None:
+        """The search is done with this k: the helper takes no further start."""
+        with self._lock:
+            self._stop = True
+
+
+class _Helper:
+    """One daemon thread per process that computes spare starts (:class:`_Starts`).
+
+    It is started on the first plan with ``threads=2`` and then waits for work (a
+    thread start costs about 0.4 ms on a shared virtual machine, more than a
+    short plan). After a fork the child makes its own.
+    """
+
+    _instance: _Helper | None = None
+
+    def __init__(self) -> None:
+        self.pid = os.getpid()
+        self._cv = threading.Condition()
+        self._job: _Starts | None = None
+        self._busy = False
+        self.thread = threading.Thread(target=self._loop, name="pivotgait-helper", daemon=True)
+        self.thread.start()
+
+    @classmethod
+    def get(cls) -> _Helper:
+        inst = cls._instance
+        if inst is None or inst.pid != os.getpid():
+            inst = cls._instance = _Helper()
+        return inst
+
+    @classmethod
+    def idle_thread(cls) -> threading.Thread | None:
+        """This process's helper thread once it is idle (waits for its last start), or None."""
+        inst = cls._instance
+        if inst is None or inst.pid != os.getpid():
+            return None
+        with inst._cv:
+            while inst._busy or inst._job is not None:
+                inst._cv.wait()
+        return inst.thread
+
+    def submit(self, starts: _Starts) -> None:
+        """Help with ``starts`` next (a job not yet begun is replaced: its k is over)."""
+        with self._cv:
+            self._job = starts
+            self._cv.notify_all()
+
+    def _loop(self) -> None:
+        while True:
+            with self._cv:
+                while self._job is None:
+                    self._cv.wait()
+                job, self._job = self._job, None
+                self._busy = True
+            try:
+                job.help()
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
+
+def helper_thread_idle() -> threading.Thread | None:
+    """The planner's helper thread of this process, after it finished its work; None if none runs.
+
+    :mod:`pivotgait.batch` calls it before it forks workers: an idle helper holds no lock.
+    """
+    return _Helper.idle_thread()
+
+
 def _solve_k(
     prob: Problem,
     method: str,
@@ -161,6 +372,7 @@ def _solve_k(
     record: bool,
     path: tuple[FloatArray, FloatArray] | None = None,
     solve_fn: SolveFn | None = None,
+    helper: bool = False,
 ) -> tuple[Solution | None, list[Solution]]:
     """Solve one k from the initial guesses in turn; stop at the first success.
 
@@ -175,6 +387,8 @@ def _solve_k(
     a very near one (within ``_TIGHT_GATE``) also with a tighter region. ``solve_fn``
     replaces the SQP solver (the baselines run this same search with their own
     solvers; the trust-region retries are the SQP's own and are left out then).
+    ``helper=True`` computes the next starts ahead on a second thread
+    (:class:`_Starts`; the result is the same).
 
     Returns:
         ``(the successful solution or None, every solution tried)``.
@@ -186,43 +400,77 @@ def _solve_k(
 
     def guess(shape: str, backward: bool) -> FloatArray:
         """The rough guess of that shape, made once per k (the near-miss retries reuse it)."""
-        if (shape, backward) not in made:
-            made[shape, backward] = initial_guess(prob, shape=shape, backward=backward, path=path)
-        return made[shape, backward].copy()
+        z = made.get((shape, backward))
+        if z is None:
+            z = made.setdefault(
+                (shape, backward), initial_guess(prob, shape=shape, backward=backward, path=path)
+            )
+        return z.copy()
 
-    def attempt(first: SolveFn, z0: FloatArray) -> Solution:
-        """One start (continued once when :func:`_continue` says so), kept in ``tried``."""
-        sol = first(prob, z0)
+    def run(key: StartKey) -> tuple[Solution, ...]:
+        """One start, continued once when :func:`_continue` says so."""
+        radius, shape, backward = key
+        first = solve if radius is None else functools.partial(sqp_solver.solve, trust=radius, record=record)
+        sol = first(prob, guess(shape, backward))
         if method != "paper" and _continue(prob, sol):
-            tried.append(sol)
-            sol = solve(prob, sol.z)
-        tried.append(sol)
-        return sol
+            return sol, solve(prob, sol.z)
+        return (sol,)
 
     if method != "paper":
         if path is not None:
             guesses.insert(0, ("path", False))
         if prob.k >= 3:
             guesses += [("stride", False), ("stride", True)]
+    tight = [("line", False), ("turn", False)] + ([("stride", False)] if prob.k >= 3 else [])
+    retries = ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight))
+    order: list[StartKey] = [(None, s, b) for s, b in guesses]
+    order += [(radius, s, b) for radius, shapes in retries for s, b in shapes]
+    starts = _Starts(order, run, helper=helper)
+    if path is None:
+        starts.failed()  # no warm start from k - 1: the first rough guess seldom does it alone
+    try:
+        return _search_k(prob, method, solve_fn, starts, guesses, retries, tried)
+    finally:
+        starts.close()
+
+
+def _search_k(
+    prob: Problem,
+    method: str,
+    solve_fn: SolveFn | None,
+    starts: _Starts,
+    guesses: Sequence[tuple[str, bool]],
+    retries: Sequence[tuple[float, Sequence[tuple[str, bool]]]],
+    tried: list[Solution],
+) -> tuple[Solution | None, list[Solution]]:
+    """:func:`_solve_k`'s decisions: which start next, and when to stop."""
+
+    def attempt(key: StartKey) -> Solution:
+        sols = starts.get(key)
+        tried.extend(sols)
+        if not sols[-1].success:
+            starts.failed()
+        return sols[-1]
+
     for shape, backward in guesses:
         if shape == "stride" and min(s.goal_error for s in tried) >= _STRIDE_GATE:
-            break  # far from the goal with every rough guess: this k is out of reach
-        sol = attempt(solve, guess(shape, backward))
+            # far from the goal with every rough guess: this k is out of reach
+            starts.skip([(None, s, b) for s, b in guesses if s == "stride"])
+            break
+        sol = attempt((None, shape, backward))
         if sol.success:
             return sol, tried
         if method == "paper" and shape == "turn":
-            break  # two rough trajectories, then Fig. 4 adds a step
+            return None, tried  # two rough trajectories, then Fig. 4 adds a step
     best = min(s.goal_error for s in tried)
     if method != "paper" and solve_fn is None and best < _TRUST_GATE:
         # a near miss: the rough guesses again, with a trust region on the first steps;
         # a very near one also with a tighter region and the long stride
-        tight = [("line", False), ("turn", False)] + ([("stride", False)] if prob.k >= 3 else [])
-        for radius, shapes in ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight)):
+        for radius, shapes in retries:
             if radius == _TRUST_TIGHT and min(s.goal_error for s in tried) >= _TIGHT_GATE:
                 break  # not very near, before or with the first region
-            boxed = functools.partial(sqp_solver.solve, trust=radius, record=record)
             for shape, backward in shapes:
-                sol = attempt(boxed, guess(shape, backward))
+                sol = attempt((radius, shape, backward))
                 if sol.success:
                     return sol, tried
     return None, tried
@@ -290,6 +538,7 @@ def plan(
     max_distance_m: float = DEFAULT_MAX_DISTANCE_M,
     forward: bool | None = None,
     record: bool = False,
+    threads: int | None = None,
 ) -> Plan:
     """Plan footsteps from ``start`` to ``goal`` (Sec. II-B, Fig. 4).
 
@@ -308,6 +557,9 @@ def plan(
         forward: forbid backward swings after the first stage; None = True when a
             turn is commanded (the robot turns, then walks forward, as in Fig. 11).
         record: keep the objective history of the accepted solve (for Fig. 12).
+        threads: 2 = a helper thread computes the k search's next starts ahead (the
+            same plan, sooner on 2 CPUs), 1 = none; None = :func:`default_threads`
+            (``$PIVOTGAIT_THREADS``, else 2 on 2 or more CPUs). Batch workers use 1.
 
     Returns:
         A :class:`Plan` that passed its own check.
@@ -324,6 +576,7 @@ def plan(
     if meth not in METHODS:
         raise InputError(f"method {method!r} is unknown; valid: {', '.join(METHODS)}")
     check_options(turn=turn, final_stance=final_stance, energy=energy, max_distance_m=max_distance_m)
+    n_threads = default_threads() if threads is None else check_threads(threads)
     validate_start(q0, rob)
     dist = math.hypot(g[0] - q0[0], g[1] - q0[1])
     if dist > max_distance_m:
@@ -372,6 +625,7 @@ def plan(
         attempts=attempts,
         k_min_eq5=k_eq5,
         t0=t0,
+        threads=n_threads,
     )
 
 
@@ -422,6 +676,7 @@ def k_search(
     t0: float | None = None,
     solve_fn: SolveFn | None = None,
     label: str | None = None,
+    threads: int = 1,
 ) -> Plan:
     """The k search of Sec. II-B: the first k from ``k_first`` up whose plan passes its check.
 
@@ -442,6 +697,8 @@ def k_search(
         t0: ``time.perf_counter()`` at the start of planning; None = now.
         solve_fn: replaces the method's solver (the baselines); None = the method's.
         label: the plan's ``method`` field; None = ``method``.
+        threads: 2 = a helper thread computes starts ahead (the default SQP without
+            ``record`` only; the same plan), 1 = none.
 
     Raises:
         InfeasibleError: no plan within ``k_hi`` SoW.
@@ -455,9 +712,11 @@ def k_search(
     best_err = math.inf
     path: tuple[FloatArray, FloatArray] | None = None
     near_miss: tuple[Problem, float] | None = None
+    helper = threads == 2 and method == "sqp" and solve_fn is None and not record
+    helper = helper and sqp_solver.compiled_loop()
     for k in range(k_first, k_hi + 1):
         prob = make_problem(k)
-        sol, tried = _solve_k(prob, method, record=record, path=path, solve_fn=solve_fn)
+        sol, tried = _solve_k(prob, method, record=record, path=path, solve_fn=solve_fn, helper=helper)
         iterations += sum(s.iterations for s in tried)
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)

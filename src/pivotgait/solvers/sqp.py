@@ -453,6 +453,11 @@ COMPILED_LOOP = True
 """Run :func:`solve`'s loop compiled (``_kernels.sqp``, ``_sqploop.c``) when the kernels are
 built and no objective history is asked for; the Python loop below is the reference."""
 
+def compiled_loop() -> bool:
+    """True when :func:`solve` (without ``record``) runs the compiled loop, which releases the GIL."""
+    return COMPILED_LOOP and _kernels is not None and FACTORED
+
+
 _STATUS = ("solved", "infeasible", "stalled", "max_iter", "limit")
 _FALLBACK = -1
 
