@@ -106,3 +106,30 @@ def test_compiled_loop_rejects_inconsistent_buffers():
     with pytest.raises(ValueError, match="buffer sizes"):
         sqp._kernels.sqp(2 * prob.k, z, prob._prm, prob._pd_c, prob._Ly_c, prob._yc_c, prob._A_lin_c,
                          prob._b_lin_c, prob.lb, prob.ub, np.ones(prob.n), np.zeros(3))  # fmt: skip
+
+
+@pytest.mark.skipif(not sqp.compiled_loop(), reason="pivotgait._kernels not built")
+def test_cancel_flag_ends_the_compiled_loop():
+    """A flag set by another thread ends the solve at the next iteration as "cancelled";
+    a clear flag changes nothing."""
+    import threading
+
+    prob = _problem(goal=(2.0, -1.5, 2.0), k=8)
+    z0 = initial_guess(prob, shape="line")
+    clear = np.zeros(1, dtype=np.intc)
+    ref = sqp.solve(prob, z0)
+    same = sqp.solve(prob, z0, cancel=clear)
+    assert same.status == ref.status and same.iterations == ref.iterations
+    assert np.array_equal(same.z, ref.z)
+    preset = sqp.solve(prob, z0, cancel=np.ones(1, dtype=np.intc))
+    assert preset.status == "cancelled" and not preset.success and preset.iterations == 0
+    flag = np.zeros(1, dtype=np.intc)
+    timer = threading.Timer(0.0005, lambda: flag.__setitem__(0, 1))
+    timer.start()
+    late = sqp.solve(prob, z0, cancel=flag, max_iter=100_000, goal_tol=0.0, opt_tol=0.0)
+    timer.join()
+    assert late.status == "cancelled" and late.iterations < 100_000
+    with pytest.raises(ValueError, match="buffer sizes"):
+        sqp._kernels.sqp(2 * prob.k, z0.copy(), prob._prm, prob._pd_c, prob._Ly_c, prob._yc_c, prob._A_lin_c,
+                         prob._b_lin_c, prob.lb, prob.ub, np.ones(prob.n), np.zeros(16),
+                         np.zeros(0, dtype=np.intc))  # fmt: skip

@@ -702,7 +702,8 @@ static PyMethodDef methods[] = {
      "qp_transform(H, A, g, L, M, f[, floor]) -> 0 | 1 (H = L L', M = [I; A] L^-T, f = L^-1 g; "
      "1: H not PD; floor: shift H to PD first, as make_pd)"},
     {"sqp", py_sqp, METH_VARARGS,
-     "sqp(n2, z, prm, pd, Ly, yc, Alin, blin, lb, ub, tscale, opt) -> (status, iterations, goal_error, objective)"},
+     "sqp(n2, z, prm, pd, Ly, yc, Alin, blin, lb, ub, tscale, opt[, cancel]) -> (status, iterations, goal_error, "
+     "objective)"},
     {"dual_qp", py_dual_qp, METH_VARARGS,
      "dual_qp(M, f, bu, bl, sense, y, lam, rho_soft, primal_tol, max_iter) -> (flag, iterations)"},
     {"back_subst", py_back_subst, METH_VARARGS, "back_subst(L, y, d): d = L^-T y"},

@@ -33,6 +33,7 @@ enum { /* status codes: solvers/sqp.py, _STATUS */
     S_STALLED = 2,
     S_MAX_ITER = 3,
     S_LIMIT = 4,
+    S_CANCELLED = 5, /* another thread set the cancel flag (a start the planner no longer needs) */
     S_FALLBACK = -1, /* the Python loop must take over (a Hessian without a factor) */
     S_NO_MEMORY = -2
 };
@@ -45,6 +46,7 @@ enum { /* status codes: solvers/sqp.py, _STATUS */
 typedef struct {
     int n2, n, n_lin, rows; /* 2k, variables, linear rows, QP rows n + 3 + n_lin + 2k */
     const double *prm, *pd, *Ly, *yc, *Al, *bl_lin, *lb, *ub;
+    const int *cancel; /* NULL, or a flag read at each iteration; nonzero ends the loop */
 } SqpProblem;
 
 static void sq_clip(const SqpProblem *P, double *z) {
@@ -211,6 +213,11 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
 
     for (it = 1; it <= max_iter; it++) {
         double V;
+        if (P->cancel && __atomic_load_n(P->cancel, __ATOMIC_RELAXED)) {
+            *iters_out = it - 1;
+            result = S_CANCELLED;
+            goto done;
+        }
         const int curv = mu[0] != 0.0 || mu[1] != 0.0;
         if (eval_core(n2, n_lin, n, curv, z, P->prm, P->pd, P->Ly, P->yc, mu, r, A, g, H, gap, axis, &V)) {
             result = S_NO_MEMORY;
@@ -476,14 +483,15 @@ done:
     return result;
 }
 
-/* sqp(n2, z, prm, pd, Ly, yc, Alin, blin, lb, ub, tscale, opt) -> (status, iterations, goal error,
- * objective); z: the initial guess in, the solution out */
+/* sqp(n2, z, prm, pd, Ly, yc, Alin, blin, lb, ub, tscale, opt[, cancel]) -> (status, iterations, goal
+ * error, objective); z: the initial guess in, the solution out; cancel: an optional writable int32 flag
+ * that another thread may set to end the loop (status S_CANCELLED) */
 static PyObject *py_sqp(PyObject *self, PyObject *args) {
     (void)self;
     int n2;
-    Py_buffer bz, bprm, bpd, bLy, byc, bA, bb, blb, bub, bts, bopt;
-    if (!PyArg_ParseTuple(args, "iw*y*y*y*y*y*y*y*y*y*y*", &n2, &bz, &bprm, &bpd, &bLy, &byc, &bA, &bb, &blb, &bub,
-                          &bts, &bopt))
+    Py_buffer bz, bprm, bpd, bLy, byc, bA, bb, blb, bub, bts, bopt, bcancel = {0};
+    if (!PyArg_ParseTuple(args, "iw*y*y*y*y*y*y*y*y*y*y*|w*", &n2, &bz, &bprm, &bpd, &bLy, &byc, &bA, &bb, &blb, &bub,
+                          &bts, &bopt, &bcancel))
         return NULL;
     PyObject *ret = NULL;
     const int n = (int)(bz.len / (Py_ssize_t)sizeof(double));
@@ -491,13 +499,14 @@ static PyObject *py_sqp(PyObject *self, PyObject *args) {
     if (n < 2 * n2 || bprm.len < (Py_ssize_t)(P_COUNT * sizeof(double)) ||
         bpd.len < (Py_ssize_t)(n2 * sizeof(double)) || bLy.len < (Py_ssize_t)((size_t)(n2 + 2) * n * sizeof(double)) ||
         byc.len < (Py_ssize_t)((n2 + 2) * sizeof(double)) || bA.len != (Py_ssize_t)((size_t)n_lin * n * sizeof(double)) ||
-        blb.len != bz.len || bub.len != bz.len || bts.len != bz.len || bopt.len != (Py_ssize_t)(O_COUNT * sizeof(double))) {
+        blb.len != bz.len || bub.len != bz.len || bts.len != bz.len || bopt.len != (Py_ssize_t)(O_COUNT * sizeof(double)) ||
+        (bcancel.buf != NULL && bcancel.len < (Py_ssize_t)sizeof(int))) {
         PyErr_SetString(PyExc_ValueError, "pivotgait._kernels.sqp: buffer sizes do not match k and n");
         goto done;
     }
     SqpProblem P = {n2, n, n_lin, n + 3 + n_lin + n2, (const double *)bprm.buf, (const double *)bpd.buf,
                     (const double *)bLy.buf, (const double *)byc.buf, (const double *)bA.buf, (const double *)bb.buf,
-                    (const double *)blb.buf, (const double *)bub.buf};
+                    (const double *)blb.buf, (const double *)bub.buf, (const int *)bcancel.buf};
     int iters = 0;
     double out2[2] = {NAN, NAN};
     int st;
@@ -522,5 +531,7 @@ done:
     PyBuffer_Release(&bub);
     PyBuffer_Release(&bts);
     PyBuffer_Release(&bopt);
+    if (bcancel.buf != NULL)
+        PyBuffer_Release(&bcancel);
     return ret;
 }

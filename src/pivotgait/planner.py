@@ -225,10 +225,15 @@ class _Starts:
     """
 
     def __init__(
-        self, order: Sequence[StartKey], run: Callable[[StartKey], tuple[Solution, ...]], *, helper: bool
+        self,
+        order: Sequence[StartKey],
+        run: Callable[[StartKey, NDArray[np.int32] | None], tuple[Solution, ...]],
+        *,
+        helper: bool,
     ) -> None:
         self._can_help = helper
         self._order = list(order)
+        self._flags: dict[StartKey, NDArray[np.int32]] = {}
         self._run = run
         self._lock = threading.Lock()
         self._futures: dict[StartKey, Future[tuple[Solution, ...]]] = {}
@@ -246,20 +251,47 @@ class _Starts:
             self._helping = True
             _Helper.get().submit(self)
 
-    def _claim(self) -> tuple[StartKey, Future[tuple[Solution, ...]]] | None:
-        # with the lock held
+    def _take(self, key: StartKey) -> Future[tuple[Solution, ...]]:
+        # with the lock held: the start is now someone's (its cancel flag is made with it)
+        fut: Future[tuple[Solution, ...]] = Future()
+        self._futures[key] = fut
+        if self._can_help:
+            self._flags[key] = np.zeros(1, dtype=np.intc)
+        return fut
+
+    def _claim(self) -> StartKey | None:
+        # with the lock held: the first start nobody has taken
         for key in self._order:
             if key not in self._futures and key not in self._skip:
-                fut: Future[tuple[Solution, ...]] = Future()
-                self._futures[key] = fut
-                return key, fut
+                self._take(key)
+                return key
         return None
 
-    def _compute(self, key: StartKey, fut: Future[tuple[Solution, ...]]) -> None:
+    def _compute(self, key: StartKey) -> None:
+        with self._lock:
+            fut = self._futures[key]
+            flag = self._flags.get(key)
         try:
-            fut.set_result(self._run(key))
+            sols = self._run(key, flag)
         except BaseException as e:  # handed to whoever asks for this start
             fut.set_exception(e)
+            return
+        if any(s.status == "cancelled" for s in sols):
+            fut.set_exception(_CancelledError(key))
+            return
+        if sols[-1].success:
+            # the search takes no start after a successful one: end those still running
+            with self._lock:
+                later = self._order[self._order.index(key) + 1 :]
+                self._cancel([j for j in later if j in self._futures])
+        fut.set_result(sols)
+
+    def _cancel(self, keys: Sequence[StartKey]) -> None:
+        # with the lock held
+        for j in keys:
+            flag = self._flags.get(j)
+            if flag is not None and not self._futures[j].done():
+                flag[0] = 1
 
     def help(self) -> None:
         """Take and compute spare starts until none is left or the search is done (helper thread)."""
@@ -268,7 +300,7 @@ class _Starts:
                 item = None if self._stop else self._claim()
             if item is None:
                 return
-            self._compute(*item)
+            self._compute(item)
 
     def get(self, key: StartKey) -> tuple[Solution, ...]:
         """The solutions of one start (the solve, and its continuation if any)."""
@@ -278,26 +310,35 @@ class _Starts:
                 fut = self._futures.get(key)
                 mine = fut is None
                 if fut is None:
-                    fut = Future()
-                    self._futures[key] = fut
+                    fut = self._take(key)
                 elif not fut.done() and self._helping:
                     ahead = self._claim()  # work ahead while the helper finishes this start
             if mine:
-                self._compute(key, fut)
+                self._compute(key)
             elif ahead is not None:
-                self._compute(*ahead)
+                self._compute(ahead)
                 continue
-            return fut.result()
+            try:
+                return fut.result()
+            except _CancelledError:  # not expected (only starts after a success are cancelled): redo it
+                with self._lock:
+                    del self._futures[key]
 
     def skip(self, keys: Sequence[StartKey]) -> None:
-        """Starts the search will not ask for (a gate closed)."""
+        """Starts the search will not ask for (a gate closed); those running end."""
         with self._lock:
             self._skip.update(keys)
+            self._cancel([j for j in keys if j in self._futures])
 
     def close(self) -> None:
-        """The search is done with this k: the helper takes no further start."""
+        """The search is done with this k: the helper takes no further start, the running ones end."""
         with self._lock:
             self._stop = True
+            self._cancel(list(self._futures))
+
+
+class _CancelledError(Exception):
+    """A start ended early because the search no longer needs it."""
 
 
 class _Helper:
@@ -407,13 +448,20 @@ def _solve_k(
             )
         return z.copy()
 
-    def run(key: StartKey) -> tuple[Solution, ...]:
+    def run(key: StartKey, cancel: NDArray[np.int32] | None) -> tuple[Solution, ...]:
         """One start, continued once when :func:`_continue` says so."""
         radius, shape, backward = key
-        first = solve if radius is None else functools.partial(sqp_solver.solve, trust=radius, record=record)
+        again = solve
+        if cancel is not None:  # only with the helper: the SQP, compiled, without record
+            again = functools.partial(sqp_solver.solve, cancel=cancel)
+        first = again
+        if radius is not None:
+            first = functools.partial(sqp_solver.solve, trust=radius, record=record, cancel=cancel)
         sol = first(prob, guess(shape, backward))
+        if sol.status == "cancelled":
+            return (sol,)
         if method != "paper" and _continue(prob, sol):
-            return sol, solve(prob, sol.z)
+            return sol, again(prob, sol.z)
         return (sol,)
 
     if method != "paper":

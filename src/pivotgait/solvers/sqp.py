@@ -199,6 +199,7 @@ def solve(
     opt_tol: float = 1e-5,
     trust: float | None = None,
     record: bool = False,
+    cancel: NDArray[np.int32] | None = None,
 ) -> Solution:
     """Solve one :class:`Problem` from the initial guess ``z0``.
 
@@ -218,6 +219,9 @@ def solve(
             guess is good). A trust region keeps the first steps from jumping onto a
             vertex of the limits where the soles are stuck short of their clearance.
         record: keep ``(B, A')`` per iteration in ``Solution.history``.
+        cancel: a one-element int32 array another thread may set nonzero to end the
+            solve early, with status ``"cancelled"`` (the planner's helper thread, for
+            a start it no longer needs); read by the compiled loop only.
 
     Returns:
         A :class:`Solution` whose ``status`` is ``"solved"``, ``"infeasible"`` (the
@@ -228,7 +232,7 @@ def solve(
     prob = problem
     if COMPILED_LOOP and not record and _kernels is not None and FACTORED and prob.compiled:
         sol = _solve_compiled(prob, z0, max_iter=max_iter, goal_tol=goal_tol, accept_tol=accept_tol,
-                              opt_tol=opt_tol, trust=trust)  # fmt: skip
+                              opt_tol=opt_tol, trust=trust, cancel=cancel)  # fmt: skip
         if sol is not None:
             return sol
     z = np.clip(np.asarray(z0, dtype=float), prob.lb, prob.ub)
@@ -458,13 +462,14 @@ def compiled_loop() -> bool:
     return COMPILED_LOOP and _kernels is not None and FACTORED
 
 
-_STATUS = ("solved", "infeasible", "stalled", "max_iter", "limit")
+_STATUS = ("solved", "infeasible", "stalled", "max_iter", "limit", "cancelled")
 _FALLBACK = -1
 
 
 def _solve_compiled(
     prob: Problem, z0: FloatArray, *, max_iter: int, goal_tol: float, accept_tol: float, opt_tol: float,
     trust: float | None,
+    cancel: NDArray[np.int32] | None = None,
 ) -> Solution | None:
     """:func:`solve` by the compiled loop; None when that loop hands over to the Python one."""
     assert _kernels is not None
@@ -482,6 +487,7 @@ def _solve_compiled(
     code, iterations, goal_error, objective = _kernels.sqp(
         2 * prob.k, z, prob._prm, prob._pd_c, prob._Ly_c, prob._yc_c, prob._A_lin_c, prob._b_lin_c,
         np.ascontiguousarray(prob.lb, dtype=float), np.ascontiguousarray(prob.ub, dtype=float), tscale, opt,
+        *(() if cancel is None else (cancel,)),
     )  # fmt: skip
     if code == _FALLBACK:
         return None
