@@ -288,10 +288,13 @@ def _threads_seen(goal: Any, **kw: Any) -> Any:
 def test_workers_plan_on_one_thread_and_still_fork() -> None:
     """Batch workers share out the CPUs, so each plans with threads=1; an idle planner helper
     thread does not stop the batch from forking its workers."""
-    from pivotgait.batch import _context
+    from pivotgait.batch import _context, _other_threads
+    from pivotgait.planner import _Helper
 
-    pivotgait.plan(GOALS[0], threads=2)  # starts this process's helper thread
-    if sys.platform.startswith("linux"):
+    pivotgait.plan(GOALS[2], threads=2)  # its first k fails: this process's helper thread runs
+    assert _Helper._instance is not None
+    assert _Helper._instance.thread.is_alive() and _Helper._instance.thread not in _other_threads()
+    if sys.platform.startswith("linux") and not _other_threads():  # (earlier tests may leave threads)
         assert _context().get_start_method() == "fork"
     got = plan_many(GOALS[:2], workers=2, plan_fn=_threads_seen)
     assert [str(e) for e in got] == ["threads 1", "threads 1"]

@@ -230,6 +230,13 @@ class _Worker:
         self.conn.close()
 
 
+def _other_threads() -> list[threading.Thread]:
+    """The threads besides the main one and the planner's helper (once that is idle: it then
+    holds no lock, and a forked child makes its own)."""
+    helper = helper_thread_idle()
+    return [t for t in threading.enumerate() if t is not threading.main_thread() and t is not helper]
+
+
 def _context() -> Any:
     """``fork`` on Linux when this process runs no other Python thread, else ``spawn``.
 
@@ -237,10 +244,8 @@ def _context() -> Any:
     one imports it again, about 0.25 s); forking a process that runs other threads
     is unsafe, so then, and on other platforms, workers are spawned.
     """
-    helper = helper_thread_idle()  # the planner's own helper, idle: it holds no lock
-    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t is not helper]
     main = threading.current_thread() is threading.main_thread()
-    if sys.platform.startswith("linux") and main and not others:
+    if sys.platform.startswith("linux") and main and not _other_threads():
         return mp.get_context("fork")
     return mp.get_context("spawn")
 
