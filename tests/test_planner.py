@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -195,29 +196,68 @@ def test_starts_each_once_in_order_with_a_helper():
     a failure in the helper reaches the search; skipped keys are not run."""
     import threading
     import time
+    from types import SimpleNamespace
 
     from pivotgait.planner import _Starts
 
     ran: list[tuple[object, str]] = []
     lock = threading.Lock()
 
-    def run(key):
+    def run(key, cancel):
+        assert cancel is not None and cancel.dtype == np.intc and cancel[0] == 0
         time.sleep(0.002)
         with lock:
             ran.append((key, threading.current_thread().name))
         if key[1] == "boom":
             raise RuntimeError("boom at " + repr(key))
-        return (key,)
+        return (SimpleNamespace(key=key, status="infeasible", success=False),)
 
     order = [(None, s, False) for s in ("a", "b", "c", "d", "boom", "e")]
     st = _Starts(order, run, helper=True)  # type: ignore[arg-type]
     st.skip([(None, "e", False)])
     st.failed()
     for key in order[:4]:
-        assert st.get(key) == (key,)
+        assert [s.key for s in st.get(key)] == [key]
     with pytest.raises(RuntimeError, match="boom"):
         st.get(order[4])
     st.close()
     keys = [k for k, _ in ran]
     assert sorted(keys, key=order.index) == order[:5] and len(set(keys)) == len(keys)
     assert "pivotgait-helper" in {name for _, name in ran}
+
+
+def test_starts_after_a_success_are_cancelled():
+    """A start that succeeds ends the later starts still running (their cancel flag is set),
+    and closing the k ends the rest."""
+    import threading
+    import time
+    from types import SimpleNamespace
+
+    from pivotgait.planner import _Starts
+
+    began = threading.Event()
+    seen: dict[str, str] = {}
+
+    def run(key, cancel):
+        name = key[1]
+        if name == "slow":
+            began.set()
+            t_end = time.monotonic() + 5.0
+            while cancel[0] == 0 and time.monotonic() < t_end:
+                time.sleep(0.0005)
+            seen[name] = "cancelled" if cancel[0] else "timed out"
+            return (SimpleNamespace(status=seen[name], success=False),)
+        if name == "ok":
+            began.wait(5.0)  # the helper is running "slow" by now
+        return (SimpleNamespace(status="solved" if name == "ok" else "infeasible", success=name == "ok"),)
+
+    order = [(None, s, False) for s in ("first", "ok", "slow")]
+    st = _Starts(order, run, helper=True)  # type: ignore[arg-type]
+    st.failed()  # the helper takes "ok" then "slow" ahead of the search
+    assert not st.get(order[0])[-1].success
+    assert st.get(order[1])[-1].success
+    st.close()
+    t_end = time.monotonic() + 5.0
+    while "slow" not in seen and time.monotonic() < t_end:
+        time.sleep(0.001)
+    assert seen == {"slow": "cancelled"}

@@ -87,7 +87,7 @@ def test_compiled_loop_follows_the_python_loop(monkeypatch):
     monkeypatch.setattr(sqp, "solve", both)
     for _ in range(12):
         goal = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-np.pi, np.pi))
-        pivotgait.plan(goal)
+        pivotgait.plan(goal, threads=1)  # one thread: the flag above is process-wide
     assert len(pairs) > 40
     assert any(f.status == "infeasible" for _, f in pairs) and any(f.success for _, f in pairs)
     same = [r.status == f.status and r.iterations == f.iterations for r, f in pairs]

@@ -273,17 +273,16 @@ class _Starts:
             flag = self._flags.get(key)
         try:
             sols = self._run(key, flag)
-        except BaseException as e:  # handed to whoever asks for this start
+            if any(s.status == "cancelled" for s in sols):
+                raise _CancelledError(key)
+            if sols[-1].success:
+                # the search takes no start after a successful one: end those still running
+                with self._lock:
+                    later = self._order[self._order.index(key) + 1 :]
+                    self._cancel([j for j in later if j in self._futures])
+        except BaseException as e:  # handed to whoever asks for this start (the helper lives on)
             fut.set_exception(e)
             return
-        if any(s.status == "cancelled" for s in sols):
-            fut.set_exception(_CancelledError(key))
-            return
-        if sols[-1].success:
-            # the search takes no start after a successful one: end those still running
-            with self._lock:
-                later = self._order[self._order.index(key) + 1 :]
-                self._cancel([j for j in later if j in self._futures])
         fut.set_result(sols)
 
     def _cancel(self, keys: Sequence[StartKey]) -> None:
@@ -362,7 +361,7 @@ class _Helper:
     @classmethod
     def get(cls) -> _Helper:
         inst = cls._instance
-        if inst is None or inst.pid != os.getpid():
+        if inst is None or inst.pid != os.getpid() or not inst.thread.is_alive():
             inst = cls._instance = _Helper()
         return inst
 
