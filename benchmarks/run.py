@@ -106,6 +106,8 @@ def run_plan(g: Goal, method: str) -> dict[str, Any]:
     def go() -> pivotgait.Plan:
         if method == "pivotgait":
             return pivotgait.plan(g["goal"], start=START, turn=g["turn"])
+        if method == "pivotgait-1t":
+            return pivotgait.plan(g["goal"], start=START, turn=g["turn"], threads=1)
         if method == "paper":
             return pivotgait.plan(g["goal"], start=START, turn=g["turn"], method="paper")
         return plan_with(method.split("-")[0], g["goal"], start=START, turn=g["turn"])
@@ -309,12 +311,13 @@ def machine() -> dict[str, str]:
 
 
 def profile_pg(goals: list[Goal], path: Path) -> str:
-    """cProfile of pivotgait's default over ``goals``; top functions, written to ``path``."""
+    """cProfile of pivotgait's default (on one thread: cProfile sees one) over ``goals``; top
+    functions, written to ``path``."""
     pr = cProfile.Profile()
     pr.enable()
     for g in goals:
         with contextlib.suppress(pivotgait.InfeasibleError):
-            pivotgait.plan(g["goal"], start=START, turn=g["turn"])
+            pivotgait.plan(g["goal"], start=START, turn=g["turn"], threads=1)
     pr.disable()
     s = io.StringIO()
     st = pstats.Stats(pr, stream=s)
@@ -351,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         m: [None] * N
         for m in (
             "pivotgait",
+            "pivotgait-1t",
             "paper",
             "fixed-pivotgait",
             "fixed-slsqp",
@@ -365,8 +369,11 @@ def main(argv: list[str] | None = None) -> int:
     for i, g in enumerate(goals):
         is_abc = g["name"] in ("A", "B", "C")
         rnd = i - 3
-        pg = run_plan_timed(g, "pivotgait")
-        R["pivotgait"][i] = pg
+        # the default and threads=1 in turns first (the first plan after the baselines
+        # meets cold caches)
+        for m in ("pivotgait", "pivotgait-1t")[:: 1 if i % 2 == 0 else -1]:
+            R[m][i] = run_plan_timed(g, m)
+        pg = R["pivotgait"][i]
         if (is_abc and (not a.quick or g["name"] == "A")) or (not is_abc and rnd < a.paper_random):
             R["paper"][i] = run_plan_timed(g, "paper")
         plan = pg.get("_plan")
@@ -379,6 +386,7 @@ def main(argv: list[str] | None = None) -> int:
         if is_abc or rnd < n_slsqp:
             R["slsqp"][i] = run_plan_timed(g, "slsqp")
         line = f"{g['name']:>5} pg {pg['ms']:8.1f} ms k={pg['sow']} ok={pg['ok']}"
+        line += f" (1 thread {R['pivotgait-1t'][i]['ms']:.1f} ms k={R['pivotgait-1t'][i]['sow']})"
         for m in ("fixed-pivotgait", "fixed-ipopt", "fixed-slsqp", "ipopt", "slsqp", "paper"):
             r = R[m][i]
             if r is not None:
@@ -445,6 +453,10 @@ Command: `{command}` (wrote this file; per-goal records in `benchmarks/results.j
 - Date: {date}; the run took {minutes:.1f} min; load average {load0:.2f} at start, {load1:.2f} at
   end (the machine was shared with other work: absolute times are noisy, per-goal ratios less so).
 - Machine: {cpu}, {ncpu} CPUs, {tpc} thread(s) per core; one process, BLAS threads pinned to 1.
+- pivotgait's default plans with `threads=2` on a machine with 2 or more CPUs: a helper thread
+  computes the k search's next starts ahead (the same plans, bit for bit); the row
+  "threads=1" is the same planner on one thread. IPOPT and SLSQP run on one thread. The
+  fixed-k SQP is one thread.
 - Versions: Python {python}, pivotgait {pivotgait} (git {git}), numpy {numpy}, scipy {scipy},
   daqp {daqp}, casadi {casadi} (with its bundled IPOPT).
 - Goals: A (1, 1, 0), B (1, 1, pi, turn cw), C (1, -1, 0, turn cw) and {n_rand} random goals
@@ -487,6 +499,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     rand = list(range(3, N))
     rows = [
         ("pivotgait (default, k search)", "pivotgait", "pivotgait", "ipopt"),
+        ("pivotgait (threads=1, k search)", "pivotgait-1t", "pivotgait", "ipopt"),
         ("paper (Fig. 4, k search)", "paper", "pivotgait", "ipopt"),
         ("IPOPT (same k search)", "ipopt", "pivotgait", "ipopt"),
         ("SLSQP (same k search)", "slsqp", "pivotgait", "ipopt"),
@@ -528,6 +541,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         gl += f", turn {g['turn']}" if g["turn"] else ""
         for key in (
             "pivotgait",
+            "pivotgait-1t",
             "paper",
             "ipopt",
             "slsqp",
@@ -544,6 +558,13 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     found = [goals[3 + i]["name"] for i, f in enumerate(fewest[3:]) if f is not None and f["found"]]
     fw_abc = [(goals[i]["name"], f) for i, f in enumerate(fewest[:3]) if f is not None]
     pg = summarise(R["pivotgait"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
+    one = R.get("pivotgait-1t", [None] * N)
+    p1 = summarise(one[3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand and any(one[3:]) else None
+    k1 = summarise(R["ipopt"][3:], one[3:], R["ipopt"][3:]) if p1 else None
+
+    def single(key: str, fmt: str = ".1f", src: dict[str, Any] | None = None) -> str:
+        return f" (threads=1: {_f(src[key], fmt)})" if src else ""
+
     fx = summarise(R["fixed-ipopt"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:]) if rand else None
     ks = summarise(R["ipopt"][3:], R["pivotgait"][3:], R["ipopt"][3:]) if rand else None
     fq = summarise(R["fixed-pivotgait"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:]) if rand else None
@@ -605,10 +626,13 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     ]
     if pg and ks and fx and fq:
         L += [
-            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms | {yes(pg['median_ms'] <= 5)} |",
-            f"| full plan p95 <= 25 ms | {_f(pg['p95_ms'])} ms | {yes(pg['p95_ms'] <= 25)} |",
+            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms{single('median_ms', src=p1)} "
+            f"| {yes(pg['median_ms'] <= 5)} |",
+            f"| full plan p95 <= 25 ms | {_f(pg['p95_ms'])} ms{single('p95_ms', src=p1)} "
+            f"| {yes(pg['p95_ms'] <= 25)} |",
             f"| >= 3x faster than IPOPT, same k search (median t_IPOPT / t_pivotgait) "
-            f"| {_f(ks['ratio_vs_pg_median'], '.2f')} | {yes(ks['ratio_vs_pg_median'] >= 3)} |",
+            f"| {_f(ks['ratio_vs_pg_median'], '.2f')}{single('ratio_vs_pg_median', '.2f', k1)} "
+            f"| {yes(ks['ratio_vs_pg_median'] >= 3)} |",
             f"| >= 3x faster than IPOPT, fixed k (median t_IPOPT / t_SQP) "
             f"| {_f(fx['ratio_vs_pg_median'], '.2f')} | {yes(fx['ratio_vs_pg_median'] >= 3)} |",
             f"| objective <= IPOPT's + 0.1 %, fixed k (share of goals) "
