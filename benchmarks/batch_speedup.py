@@ -5,8 +5,11 @@ Run: ``python benchmarks/batch_speedup.py [--goals N] [--repeats R]``.
 Plans the benchmark's random goals (``benchmarks/run.py``: seed 0, x, y ~ U[-3, 3] m,
 theta ~ U[-pi, pi], from (0, 0, 0, 0.19, 0.19), HRP-2) with
 :func:`pivotgait.plan_many` at ``workers=1`` (in this process) and ``workers=2``
-(two spawned worker processes, start-up included), alternating the two ``R`` times;
-the speed-up is the ratio of the median wall times. A control measures what the
+(two forked worker processes, start-up included), each plan on one thread
+(``threads=1``), alternating the two ``R`` times; the speed-up is the ratio of the
+median wall times. For comparison, ``workers=1`` with the planner's helper thread
+(``threads=2``, what ``plan_many(workers=1)`` does on 2 CPUs by default) runs in the
+same rounds. A control measures what the
 machine's two cores give on a pure-Python loop in 1 and 2 processes at the same
 time (on a shared machine that bounds what any batch can reach). Writes
 ``benchmarks/BATCH.md``.
@@ -82,16 +85,19 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     goals = [g["goal"] for g in make_goals(args.goals)[3:]]
     load0 = os.getloadavg()[0]
-    times: dict[int, list[float]] = {1: [], 2: []}
-    busy: dict[int, list[float]] = {1: [], 2: []}  # sum of the plans' own time_ms [s]
+    times: dict[int, list[float]] = {1: [], 2: [], 3: []}  # 3: workers=1 with threads=2
+    busy: dict[int, list[float]] = {1: [], 2: [], 3: []}  # sum of the plans' own time_ms [s]
     controls: list[float] = []
     same = True
     ref: list[str] | None = None
     for r in range(args.repeats):
         controls.append(control())
-        for w in (1, 2):
+        for w in (1, 2, 3):
             t0 = time.perf_counter()
-            out = pivotgait.plan_many(goals, workers=w, start=START)
+            if w == 3:
+                out = pivotgait.plan_many(goals, workers=1, start=START, threads=2)
+            else:
+                out = pivotgait.plan_many(goals, workers=w, start=START, threads=1)
             times[w].append(time.perf_counter() - t0)
             busy[w].append(sum(o.time_ms for o in out if isinstance(o, pivotgait.Plan)) / 1e3)
             lines = [
@@ -102,8 +108,10 @@ def main(argv: list[str] | None = None) -> int:
             ]
             same = same and (ref is None or lines == ref)
             ref = ref or lines
-            print(f"run {r + 1}: workers={w} {times[w][-1]:.2f} s", flush=True)
+            label = "workers=1 threads=2" if w == 3 else f"workers={w}"
+            print(f"run {r + 1}: {label} {times[w][-1]:.2f} s", flush=True)
     t1, t2 = statistics.median(times[1]), statistics.median(times[2])
+    t3 = statistics.median(times[3])
     speed = t1 / t2
     ctl = statistics.median(controls)
     eff = statistics.median(b / (2 * t) for b, t in zip(busy[2], times[2], strict=True))
@@ -119,14 +127,16 @@ def main(argv: list[str] | None = None) -> int:
             f"{m.get('Model name', platform.processor())}, {os.cpu_count()} CPUs, git {m.get('git', '?')}; load average {load0:.2f} at start.",
             "",
             f"{args.goals} random goals of `benchmarks/run.py` ({ok} planned, the rest reported as errors), "
-            "`pivotgait.plan_many(goals, workers=N)`, wall time including the workers' start-up "
-            "(forked on Linux), "
+            "`pivotgait.plan_many(goals, workers=N, threads=1)`, wall time including the workers' "
+            "start-up (forked on Linux), "
             f"{args.repeats} alternating runs each (median).",
             "",
             "| workers | median s | runs s | speed-up |",
             "|---|---|---|---|",
             f"| 1 | {t1:.2f} | {', '.join(f'{t:.2f}' for t in times[1])} | 1.00 |",
             f"| 2 | {t2:.2f} | {', '.join(f'{t:.2f}' for t in times[2])} | **{speed:.2f}** |",
+            f"| 1, with the helper thread (threads=2) | {t3:.2f} | {', '.join(f'{t:.2f}' for t in times[3])} "
+            f"| {t1 / t3:.2f} |",
             "",
             f"Control (the same pure-Python loop, 1 process vs 2 at once, start-up excluded): {ctl:.2f}x "
             f"(runs {', '.join(f'{c:.2f}' for c in controls)}); the batch reaches "

@@ -21,7 +21,6 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
@@ -211,6 +210,35 @@ def check_threads(value: Any, *, source: str = "threads") -> int:
     return int(value)
 
 
+class _Future:
+    """The result of one start, set once by the thread that computed it (``concurrent.futures``
+    would cost 20 ms of ``import pivotgait``, for its logging)."""
+
+    __slots__ = ("_done", "_error", "_value")
+
+    def __init__(self) -> None:
+        self._done = threading.Event()
+        self._value: tuple[Solution, ...] = ()
+        self._error: BaseException | None = None
+
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def set_result(self, value: tuple[Solution, ...]) -> None:
+        self._value = value
+        self._done.set()
+
+    def set_exception(self, error: BaseException) -> None:
+        self._error = error
+        self._done.set()
+
+    def result(self) -> tuple[Solution, ...]:
+        self._done.wait()
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
 class _Starts:
     """The starts of one k, each computed once, by the search or by a helper thread.
 
@@ -236,7 +264,7 @@ class _Starts:
         self._flags: dict[StartKey, NDArray[np.int32]] = {}
         self._run = run
         self._lock = threading.Lock()
-        self._futures: dict[StartKey, Future[tuple[Solution, ...]]] = {}
+        self._futures: dict[StartKey, _Future] = {}
         self._skip: set[StartKey] = set()
         self._stop = False
         self._helping = False
@@ -251,9 +279,9 @@ class _Starts:
             self._helping = True
             _Helper.get().submit(self)
 
-    def _take(self, key: StartKey) -> Future[tuple[Solution, ...]]:
+    def _take(self, key: StartKey) -> _Future:
         # with the lock held: the start is now someone's (its cancel flag is made with it)
-        fut: Future[tuple[Solution, ...]] = Future()
+        fut = _Future()
         self._futures[key] = fut
         if self._can_help:
             self._flags[key] = np.zeros(1, dtype=np.intc)
