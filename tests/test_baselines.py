@@ -144,10 +144,20 @@ def test_unknown_baseline_and_heading_branch() -> None:
 
 
 def test_k_search_reports_infeasible_with_attempts() -> None:
-    # 0.25 m straight ahead in one SoW: the left foot would land 0.31 m from the right one
+    # 0.25 m straight ahead in one SoW: the left foot would land 0.31 m from the right one;
+    # the outer bound of the reachable region proves it (the baselines share the planner's k search)
     with pytest.raises(pivotgait.InfeasibleError) as info:
         plan_with("ipopt", (0.0, 0.25, 0.0), k_max=1)
-    assert [(a.sow, a.outcome) for a in info.value.attempts] == [(1, "infeasible")]
+    assert [(a.sow, a.outcome) for a in info.value.attempts] == [(1, "certificate")]
+    # goal r185 of the benchmark in at most 3 SoW: the bound proves 1 and 2 impossible, 3 (one
+    # SoW short of the plan's 4) takes failed solves
+    with pytest.raises(pivotgait.InfeasibleError) as info:
+        plan_with("ipopt", (-0.2874672700373493, -0.63204121757424, 1.857110815419598), k_max=3)
+    assert [(a.sow, a.outcome) for a in info.value.attempts] == [
+        (1, "certificate"),
+        (2, "certificate"),
+        (3, "infeasible"),
+    ]
 
 
 def test_casadi_is_imported_lazily() -> None:

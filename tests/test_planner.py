@@ -144,7 +144,7 @@ def test_k_search_runs_any_solver():
 
 # -- the helper thread (threads=2) -------------------------------------------------------
 
-# goals of the benchmark's seed-0 set whose k search fails at one or two k first (r001,
+# goals of the benchmark's seed-0 set whose k search fails at one k or more first (r001,
 # r005, r062, r185), so that the helper computes starts ahead and some of them in vain
 _HELPER_GOALS = [
     (-2.7541588563828316, -2.9008341868288254, 2.7514389445205287),
@@ -167,7 +167,7 @@ def test_helper_thread_gives_the_same_plan(goal):
     assert one.footsteps == two.footsteps
     assert independent_check(two.to_dict(), HRP2) == []
     if goal != TARGETS["A"][0]:
-        assert sum(a.outcome == "infeasible" for a in one.attempts) == 2  # the helper had work
+        assert sum(a.outcome == "infeasible" for a in one.attempts) >= 1  # the helper had work
         assert _Helper._instance is not None and _Helper._instance.thread.is_alive()
 
 

@@ -30,6 +30,7 @@ from .errors import Attempt, InfeasibleError, InputError
 from .footsteps import wrap_angle
 from .guess import initial_guess, stance_path
 from .model import inputs_from_chain, rollout
+from .outer import reach_bound
 from .plan import GOAL_TOL, Plan, plan_energy
 from .problem import FinalStance, Objective, Problem, Solution, Turn
 from .robot import Robot, get_robot
@@ -48,6 +49,8 @@ __all__ = [
     "DEFAULT_START",
     "METHODS",
     "SolveFn",
+    "certificate_attempts",
+    "certified_lower_bound",
     "check_options",
     "check_threads",
     "default_threads",
@@ -156,6 +159,55 @@ def k_bounds(
     if final_stance == "parallel":
         k_yaw = max(1, math.ceil(abs(thd - th0) / robot.yaw_turn_per_swing_rad - 1e-9))
     return k_eq5, max(k_dist, k_yaw)
+
+
+CERTIFICATE_TOL = 1e-3
+"""Goal tolerance [m, rad] the outer bound allows a plan (twice the plans' own, ``GOAL_TOL``)."""
+
+
+def certified_lower_bound(
+    start: FloatArray,
+    goal_branch: FloatArray,
+    robot: Robot,
+    *,
+    final_stance: FinalStance,
+    k_lb: int,
+    k_cap: int,
+) -> int:
+    """The first k from ``k_lb`` that the outer bound of the k-step reachable region does not
+    exclude (:mod:`pivotgait.outer`), at most ``k_cap + 1``.
+
+    Args:
+        start: initial state with parallel feet [m, m, rad, m, m].
+        goal_branch: the goal on the heading branch [m, m, rad].
+        robot: the limits.
+        final_stance: ``"parallel"`` or ``"free"``.
+        k_lb: the bound of :func:`k_bounds` (distance and heading apart).
+        k_cap: the largest k to test.
+    """
+    bound = reach_bound(robot)
+    k = k_lb
+    tol = CERTIFICATE_TOL
+    while k <= k_cap and bound.excludes(
+        k, start=start, goal=goal_branch, final_stance=final_stance, tol_m=tol, tol_rad=tol
+    ):
+        k += 1
+    return k
+
+
+def certificate_attempts(k_first: int, k_simple: int) -> list[Attempt]:
+    """The :class:`Attempt` records of the k below ``k_first`` that no solve needed."""
+    return [
+        Attempt(
+            k,
+            "certificate",
+            math.nan,
+            "below the reachability lower bound"
+            if k < k_simple
+            else "outside the outer bound of the k-step reachable region",
+        )
+        for k in range(1, k_first)
+    ]
 
 
 SolveFn = Callable[[Problem, FloatArray], Solution]
@@ -665,20 +717,20 @@ def plan(
     g_branch = g.copy()
     g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn_t)
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
-    k_eq5, k_lb = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
-    if k_max is None:
-        k_hi = k_lb + 10
-    else:
-        if isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1:
-            raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
-        k_hi = int(k_max)
+    k_eq5, k_simple = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
+    bad_k_max = isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1
+    if k_max is not None and bad_k_max:
+        raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
+    k_lb = k_simple
+    if meth == "sqp":  # the paper method starts at Eq. 5, as Fig. 4 does
+        cap = k_simple + 10 if k_max is None else int(k_max)
+        k_lb = certified_lower_bound(q0, g_branch, rob, final_stance=stance, k_lb=k_simple, k_cap=cap)
+    k_hi = k_lb + 10 if k_max is None else int(k_max)
     # a commanded turn (Sec. III-E) sets the desired inputs of Eq. 27 and a first-stage
     # limit (a penalty in the paper method); the default method then also walks forward
     fwd = (turn_t is not None and meth == "sqp") if forward is None else bool(forward)
     k_first = k_eq5 if meth == "paper" else k_lb
-    attempts: list[Attempt] = []
-    for k in range(1, min(k_first, k_hi + 1)):
-        attempts.append(Attempt(k, "certificate", math.nan, "below the reachability lower bound"))
+    attempts = certificate_attempts(min(k_first, k_hi + 1), k_simple)
     if k_first > k_hi:
         raise InfeasibleError(
             f"no plan within k_max = {k_hi} SoW: the goal needs at least {k_lb} SoW "

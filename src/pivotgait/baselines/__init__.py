@@ -10,7 +10,8 @@ initial guess):
 
 Each has ``solve(prob, z0) -> Solution``. :func:`plan_with` runs either in the
 k search of :func:`pivotgait.plan` itself (:func:`pivotgait.planner.k_search`:
-from the rigorous lower bound of :func:`pivotgait.planner.k_bounds` up to
+from the rigorous lower bound of :func:`pivotgait.planner.k_bounds`, raised by the
+outer bound of the k-step reachable region (:func:`pivotgait.planner.certified_lower_bound`), up to
 ``k_max`` = bound + 10; at each k the same initial guesses in the same order,
 the same restart and the same retry of a near-miss k from the next k's plan;
 the first solution whose plan passes :meth:`Plan.check` is accepted), with the
@@ -24,7 +25,6 @@ Example::
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from types import ModuleType
@@ -32,10 +32,20 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import Attempt, InputError
+from ..errors import InputError
 from ..guess import initial_guess
 from ..plan import Plan
-from ..planner import DEFAULT_START, heading_branch, k_bounds, k_search, make_plan, problems, validate_start
+from ..planner import (
+    DEFAULT_START,
+    certificate_attempts,
+    certified_lower_bound,
+    heading_branch,
+    k_bounds,
+    k_search,
+    make_plan,
+    problems,
+    validate_start,
+)
 from ..problem import FinalStance, Objective, Problem, Solution, Turn
 from ..robot import Robot, get_robot
 
@@ -138,11 +148,11 @@ def plan_with(
     g_branch = g.copy()
     g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn)
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
-    _, k_lb = k_bounds(q0, g_branch, rob, final_stance=final_stance, l_goal_m=l_goal)
+    _, k_simple = k_bounds(q0, g_branch, rob, final_stance=final_stance, l_goal_m=l_goal)
+    cap = k_simple + 10 if k_max is None else int(k_max)
+    k_lb = certified_lower_bound(q0, g_branch, rob, final_stance=final_stance, k_lb=k_simple, k_cap=cap)
     k_hi = k_lb + 10 if k_max is None else int(k_max)
-    attempts = [
-        Attempt(k, "certificate", math.nan, "below the reachability lower bound") for k in range(1, k_lb)
-    ]
+    attempts = certificate_attempts(min(k_lb, k_hi + 1), k_simple)
     fwd = (turn is not None) if forward is None else bool(forward)
 
     make_problem = problems(
