@@ -266,26 +266,34 @@ class _Future:
     """The result of one start, set once by the thread that computed it (``concurrent.futures``
     would cost 20 ms of ``import pivotgait``, for its logging)."""
 
-    __slots__ = ("_done", "_error", "_value")
+    __slots__ = ("_error", "_event", "_ready", "_value")
 
-    def __init__(self) -> None:
-        self._done = threading.Event()
+    def __init__(self, *, threaded: bool) -> None:
+        self._event = threading.Event() if threaded else None  # without a helper nobody waits
+        self._ready = False
         self._value: tuple[Solution, ...] = ()
         self._error: BaseException | None = None
 
     def done(self) -> bool:
-        return self._done.is_set()
+        return self._ready
+
+    def _set(self) -> None:
+        self._ready = True
+        if self._event is not None:
+            self._event.set()
 
     def set_result(self, value: tuple[Solution, ...]) -> None:
         self._value = value
-        self._done.set()
+        self._set()
 
     def set_exception(self, error: BaseException) -> None:
         self._error = error
-        self._done.set()
+        self._set()
 
     def result(self) -> tuple[Solution, ...]:
-        self._done.wait()
+        if not self._ready:
+            assert self._event is not None, "a start without a helper is computed before it is read"
+            self._event.wait()
         if self._error is not None:
             raise self._error
         return self._value
@@ -333,7 +341,7 @@ class _Starts:
 
     def _take(self, key: StartKey) -> _Future:
         # with the lock held: the start is now someone's (its cancel flag is made with it)
-        fut = _Future()
+        fut = _Future(threaded=self._can_help)
         self._futures[key] = fut
         if self._can_help:
             self._flags[key] = np.zeros(1, dtype=np.intc)
