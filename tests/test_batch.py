@@ -280,7 +280,7 @@ def test_progress_bar_on_a_terminal_only(tmp_path: Path, monkeypatch: pytest.Mon
 
 
 def _threads_seen(goal: Any, **kw: Any) -> Any:
-    from pivotgait.planner import default_threads
+    from pivotgait.helper import default_threads
 
     return InputError(f"threads {default_threads()}")
 
@@ -289,7 +289,7 @@ def test_workers_plan_on_one_thread_and_still_fork() -> None:
     """Batch workers share out the CPUs, so each plans with threads=1; an idle planner helper
     thread does not stop the batch from forking its workers."""
     from pivotgait.batch import _context, _other_threads
-    from pivotgait.planner import _Helper
+    from pivotgait.helper import _Helper
 
     pivotgait.plan(GOALS[2], threads=2)  # its first k fails: this process's helper thread runs
     assert _Helper._instance is not None

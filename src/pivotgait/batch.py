@@ -50,8 +50,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InfeasibleError, InputError, PivotgaitError
+from .helper import helper_thread_idle, threads_default
 from .plan import Plan
-from .planner import helper_thread_idle, threads_default
 from .planner import plan as _default_plan
 from .robot import get_robot
 

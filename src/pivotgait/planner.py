@@ -13,14 +13,10 @@
 
 from __future__ import annotations
 
-import contextlib
-import contextvars
 import functools
 import math
-import os
-import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -29,6 +25,7 @@ from numpy.typing import NDArray
 from .errors import Attempt, InfeasibleError, InputError
 from .footsteps import wrap_angle
 from .guess import initial_guess, stance_path
+from .helper import StartKey, Starts, check_threads, default_threads
 from .model import inputs_from_chain, rollout
 from .outer import reach_bound
 from .plan import GOAL_TOL, Plan, plan_energy
@@ -52,16 +49,12 @@ __all__ = [
     "certificate_attempts",
     "certified_lower_bound",
     "check_options",
-    "check_threads",
-    "default_threads",
     "heading_branch",
-    "helper_thread_idle",
     "k_bounds",
     "k_search",
     "make_plan",
     "plan",
     "problems",
-    "threads_default",
     "validate_start",
 ]
 
@@ -214,285 +207,6 @@ SolveFn = Callable[[Problem, FloatArray], Solution]
 """``solve(problem, z0) -> Solution``: one local solve at a fixed k."""
 
 
-StartKey = tuple[float | None, str, bool]
-"""One start of a k: ``(trust radius or None, guess shape, backward)``."""
-
-THREADS_ENV = "PIVOTGAIT_THREADS"
-"""Environment variable with the default of ``plan(threads=...)``: ``1`` or ``2``."""
-
-
-_THREADS_HERE: contextvars.ContextVar[int | None] = contextvars.ContextVar("pivotgait_threads", default=None)
-
-
-@contextlib.contextmanager
-def threads_default(threads: int) -> Iterator[None]:
-    """Within the block, ``plan(threads=None)`` uses ``threads`` (batch workers use 1)."""
-    token = _THREADS_HERE.set(check_threads(threads))
-    try:
-        yield
-    finally:
-        _THREADS_HERE.reset(token)
-
-
-def default_threads() -> int:
-    """``plan()``'s number of threads when none is given: that of :func:`threads_default`,
-    else ``$PIVOTGAIT_THREADS``, else 2 when this process may run on 2 or more CPUs, else 1."""
-    here = _THREADS_HERE.get()
-    if here is not None:
-        return here
-    env = os.environ.get(THREADS_ENV)
-    if env is not None and env.strip():
-        return check_threads(env.strip(), source=THREADS_ENV)
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cpus = os.cpu_count() or 1
-    return 2 if cpus >= 2 else 1
-
-
-def check_threads(value: Any, *, source: str = "threads") -> int:
-    """``value`` as a thread count, 1 or 2; :class:`InputError` otherwise."""
-    if isinstance(value, str):
-        try:
-            value = int(value)
-        except ValueError:
-            raise InputError(f"{source} = {value!r}; valid: 1 or 2") from None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value not in (1, 2):
-        raise InputError(f"{source} = {value!r}; valid: 1 (no helper) or 2 (one helper thread)")
-    return int(value)
-
-
-class _Future:
-    """The result of one start, set once by the thread that computed it (``concurrent.futures``
-    would cost 20 ms of ``import pivotgait``, for its logging)."""
-
-    __slots__ = ("_error", "_event", "_ready", "_value")
-
-    def __init__(self, *, threaded: bool) -> None:
-        self._event = threading.Event() if threaded else None  # without a helper nobody waits
-        self._ready = False
-        self._value: tuple[Solution, ...] = ()
-        self._error: BaseException | None = None
-
-    def done(self) -> bool:
-        return self._ready
-
-    def _set(self) -> None:
-        self._ready = True
-        if self._event is not None:
-            self._event.set()
-
-    def set_result(self, value: tuple[Solution, ...]) -> None:
-        self._value = value
-        self._set()
-
-    def set_exception(self, error: BaseException) -> None:
-        self._error = error
-        self._set()
-
-    def result(self) -> tuple[Solution, ...]:
-        if not self._ready:
-            assert self._event is not None, "a start without a helper is computed before it is read"
-            self._event.wait()
-        if self._error is not None:
-            raise self._error
-        return self._value
-
-
-class _Starts:
-    """The starts of one k, each computed once, by the search or by a helper thread.
-
-    The search (:func:`_solve_k`) asks for its starts in its own order and decides
-    after each one, as without a helper. The helper (when given) takes, ahead of
-    the search, the first start in ``order`` that nobody has taken yet; so does the
-    search while it waits for a start the helper is still computing. Every start
-    is a deterministic function of its key, so the plan does not depend on which
-    thread computed what: it equals the plan of a search without a helper. A start
-    the search does not need in the end (it succeeded earlier, or a gate skipped
-    it) is computed in vain, on the other CPU. The compiled SQP releases the GIL.
-    """
-
-    def __init__(
-        self,
-        order: Sequence[StartKey],
-        run: Callable[[StartKey, NDArray[np.int32] | None], tuple[Solution, ...]],
-        *,
-        helper: bool,
-    ) -> None:
-        self._can_help = helper
-        self._order = list(order)
-        self._flags: dict[StartKey, NDArray[np.int32]] = {}
-        self._run = run
-        self._lock = threading.Lock()
-        self._futures: dict[StartKey, _Future] = {}
-        self._skip: set[StartKey] = set()
-        self._stop = False
-        self._helping = False
-
-    def failed(self) -> None:
-        """A start failed: from now on the helper (if allowed) computes the next ones ahead.
-
-        Not before: most k are solved by their first start, and a helper making its
-        guess meanwhile would only compete with the search for the GIL.
-        """
-        if self._can_help and not self._helping:
-            self._helping = True
-            _Helper.get().submit(self)
-
-    def _take(self, key: StartKey) -> _Future:
-        # with the lock held: the start is now someone's (its cancel flag is made with it)
-        fut = _Future(threaded=self._can_help)
-        self._futures[key] = fut
-        if self._can_help:
-            self._flags[key] = np.zeros(1, dtype=np.intc)
-        return fut
-
-    def _claim(self) -> StartKey | None:
-        # with the lock held: the first start nobody has taken
-        for key in self._order:
-            if key not in self._futures and key not in self._skip:
-                self._take(key)
-                return key
-        return None
-
-    def _compute(self, key: StartKey) -> None:
-        with self._lock:
-            fut = self._futures[key]
-            flag = self._flags.get(key)
-        try:
-            sols = self._run(key, flag)
-            if any(s.status == "cancelled" for s in sols):
-                raise _CancelledError(key)
-            if sols[-1].success:
-                # the search takes no start after a successful one: end those still running
-                with self._lock:
-                    later = self._order[self._order.index(key) + 1 :]
-                    self._cancel([j for j in later if j in self._futures])
-        except BaseException as e:  # handed to whoever asks for this start (the helper lives on)
-            fut.set_exception(e)
-            return
-        fut.set_result(sols)
-
-    def _cancel(self, keys: Sequence[StartKey]) -> None:
-        # with the lock held
-        for j in keys:
-            flag = self._flags.get(j)
-            if flag is not None and not self._futures[j].done():
-                flag[0] = 1
-
-    def help(self) -> None:
-        """Take and compute spare starts until none is left or the search is done (helper thread)."""
-        while True:
-            with self._lock:
-                item = None if self._stop else self._claim()
-            if item is None:
-                return
-            self._compute(item)
-
-    def get(self, key: StartKey) -> tuple[Solution, ...]:
-        """The solutions of one start (the solve, and its continuation if any)."""
-        while True:
-            ahead = None
-            with self._lock:
-                fut = self._futures.get(key)
-                mine = fut is None
-                if fut is None:
-                    fut = self._take(key)
-                elif not fut.done() and self._helping:
-                    ahead = self._claim()  # work ahead while the helper finishes this start
-            if mine:
-                self._compute(key)
-            elif ahead is not None:
-                self._compute(ahead)
-                continue
-            try:
-                return fut.result()
-            except _CancelledError:  # not expected (only starts after a success are cancelled): redo it
-                with self._lock:
-                    del self._futures[key]
-
-    def skip(self, keys: Sequence[StartKey]) -> None:
-        """Starts the search will not ask for (a gate closed); those running end."""
-        with self._lock:
-            self._skip.update(keys)
-            self._cancel([j for j in keys if j in self._futures])
-
-    def close(self) -> None:
-        """The search is done with this k: the helper takes no further start, the running ones end."""
-        with self._lock:
-            self._stop = True
-            self._cancel(list(self._futures))
-
-
-class _CancelledError(Exception):
-    """A start ended early because the search no longer needs it."""
-
-
-class _Helper:
-    """One daemon thread per process that computes spare starts (:class:`_Starts`).
-
-    It is started on the first plan with ``threads=2`` and then waits for work (a
-    thread start costs about 0.4 ms on a shared virtual machine, more than a
-    short plan). After a fork the child makes its own.
-    """
-
-    _instance: _Helper | None = None
-
-    def __init__(self) -> None:
-        self.pid = os.getpid()
-        self._cv = threading.Condition()
-        self._job: _Starts | None = None
-        self._busy = False
-        self.thread = threading.Thread(target=self._loop, name="pivotgait-helper", daemon=True)
-        self.thread.start()
-
-    @classmethod
-    def get(cls) -> _Helper:
-        inst = cls._instance
-        if inst is None or inst.pid != os.getpid() or not inst.thread.is_alive():
-            inst = cls._instance = _Helper()
-        return inst
-
-    @classmethod
-    def idle_thread(cls) -> threading.Thread | None:
-        """This process's helper thread once it is idle (waits for its last start), or None."""
-        inst = cls._instance
-        if inst is None or inst.pid != os.getpid():
-            return None
-        with inst._cv:
-            while inst._busy or inst._job is not None:
-                inst._cv.wait()
-        return inst.thread
-
-    def submit(self, starts: _Starts) -> None:
-        """Help with ``starts`` next (a job not yet begun is replaced: its k is over)."""
-        with self._cv:
-            self._job = starts
-            self._cv.notify_all()
-
-    def _loop(self) -> None:
-        while True:
-            with self._cv:
-                while self._job is None:
-                    self._cv.wait()
-                job, self._job = self._job, None
-                self._busy = True
-            try:
-                job.help()
-            finally:
-                with self._cv:
-                    self._busy = False
-                    self._cv.notify_all()
-
-
-def helper_thread_idle() -> threading.Thread | None:
-    """The planner's helper thread of this process, after it finished its work; None if none runs.
-
-    :mod:`pivotgait.batch` calls it before it forks workers: an idle helper holds no lock.
-    """
-    return _Helper.idle_thread()
-
-
 def _solve_k(
     prob: Problem,
     method: str,
@@ -516,7 +230,7 @@ def _solve_k(
     replaces the SQP solver (the baselines run this same search with their own
     solvers; the trust-region retries are the SQP's own and are left out then).
     ``helper=True`` computes the next starts ahead on a second thread
-    (:class:`_Starts`; the result is the same).
+    (:class:`Starts`; the result is the same).
 
     Returns:
         ``(the successful solution or None, every solution tried)``.
@@ -560,7 +274,7 @@ def _solve_k(
     retries = ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight))
     order: list[StartKey] = [(None, s, b) for s, b in guesses]
     order += [(radius, s, b) for radius, shapes in retries for s, b in shapes]
-    starts = _Starts(order, run, helper=helper)
+    starts = Starts(order, run, helper=helper)
     if path is None:
         starts.failed()  # no warm start from k - 1: the first rough guess seldom does it alone
     try:
@@ -573,7 +287,7 @@ def _search_k(
     prob: Problem,
     method: str,
     solve_fn: SolveFn | None,
-    starts: _Starts,
+    starts: Starts,
     guesses: Sequence[tuple[str, bool]],
     retries: Sequence[tuple[float, Sequence[tuple[str, bool]]]],
     tried: list[Solution],
