@@ -3,9 +3,9 @@
 :mod:`pivotgait.reach` draws the k-step reachable region from inside (sampled
 plans). The k search needs the other side: a k at which *no* plan reaches the
 goal should be skipped without solving, because proving it by failed solves is
-where a plan's time goes (about 70 % of it). :func:`k_lower_bound` in
-:mod:`pivotgait.planner` bounds the distance and the heading change separately;
-this bound couples them: to walk far to the side the robot must first turn.
+where a plan's time goes (about 70 % of it). :func:`pivotgait.planner.k_bounds`
+bounds the distance and the heading change separately; this bound couples them:
+to walk far to the side the robot must first turn.
 
 Relaxation (every plan of the planner satisfies it; the clearance, the pivot
 bounds, the foot-angle bounds and the commanded turn are dropped). With
@@ -124,11 +124,6 @@ class ReachBound:
         first = np.full((self.period, n_directions), -np.inf)
         first[0] = 0.0  # footstep 1 at psi_1 = 0 (the cell around it)
         self._level: list[FloatArray] = [first, first]  # index = footstep m
-
-    @property
-    def levels(self) -> int:
-        """The last footstep level computed so far (``2k`` serves k SoW)."""
-        return len(self._level) - 1
 
     def _grow(self, m_max: int) -> None:
         while len(self._level) - 1 < m_max:

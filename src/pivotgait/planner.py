@@ -3,9 +3,10 @@
 1. Validate the input; choose the heading branch (a commanded turn picks the
    direction of a half turn).
 2. Step counts: Eq. 5's ``k_min`` is reported; the search starts at a rigorous
-   lower bound instead (``k_lower_bound``), so that no smaller plan is skipped:
-   the left foot moves at most one chord per swing, and each foot turns by at
-   most the width of the relative-yaw range per swing.
+   lower bound instead, so that no smaller plan is skipped: :func:`k_bounds` (the
+   left foot moves at most one chord per swing, and each foot turns by at most the
+   width of the relative-yaw range per swing), raised by the outer bound of the
+   k-step reachable region (:func:`certified_lower_bound`, :mod:`pivotgait.outer`).
 3. For each k: build a :class:`~pivotgait.problem.Problem`, solve it from rough
    initial guesses, and accept the first plan that passes its own check. A k
    whose plans are impractical (Sec. III-B/C) is followed by k + 1, up to ``k_max``.
@@ -440,8 +441,8 @@ def plan(
     g_branch[2] = heading_branch(float(q0[2]), float(g[2]), turn_t)
     l_goal = obj.l_desired_m if obj.l_desired_m is not None else 0.5 * (rob.l_min_m + rob.l_max_m)
     k_eq5, k_simple = k_bounds(q0, g_branch, rob, final_stance=stance, l_goal_m=l_goal)
-    bad_k_max = isinstance(k_max, bool) or not isinstance(k_max, (int, np.integer)) or k_max < 1
-    if k_max is not None and bad_k_max:
+    is_int = isinstance(k_max, (int, np.integer)) and not isinstance(k_max, bool)
+    if k_max is not None and not (is_int and k_max >= 1):
         raise InputError(f"k_max = {k_max!r}; valid: an integer >= 1")
     k_lb = k_simple
     if meth == "sqp":  # the paper method starts at Eq. 5, as Fig. 4 does

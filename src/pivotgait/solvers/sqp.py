@@ -230,7 +230,7 @@ def solve(
         (converged but a limit is off by more than the tolerances).
     """
     prob = problem
-    if COMPILED_LOOP and not record and _kernels is not None and FACTORED and prob.compiled:
+    if compiled_loop() and not record and prob.compiled:
         sol = _solve_compiled(prob, z0, max_iter=max_iter, goal_tol=goal_tol, accept_tol=accept_tol,
                               opt_tol=opt_tol, trust=trust, cancel=cancel)  # fmt: skip
         if sol is not None:
