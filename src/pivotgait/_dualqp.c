@@ -92,21 +92,9 @@ DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
 DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
     const int nw = q->nw, n = q->n, cap = q->cap;
     const double *a = q->A + (size_t)p * n;
-    int j0 = 0;
-    for (; j0 + 4 <= nw; j0 += 4) { /* g = N_W a, four rows at a time (one pass over a) */
-        const double *a0 = q->A + (size_t)q->W[j0] * n, *a1 = q->A + (size_t)q->W[j0 + 1] * n;
-        const double *a2 = q->A + (size_t)q->W[j0 + 2] * n, *a3 = q->A + (size_t)q->W[j0 + 3] * n;
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-        for (int k = 0; k < n; k++) {
-            const double ak = a[k];
-            s0 += a0[k] * ak, s1 += a1[k] * ak, s2 += a2[k] * ak, s3 += a3[k] * ak;
-        }
-        q->g[j0] = (double)(sgn * q->sg[j0]) * s0;
-        q->g[j0 + 1] = (double)(sgn * q->sg[j0 + 1]) * s1;
-        q->g[j0 + 2] = (double)(sgn * q->sg[j0 + 2]) * s2;
-        q->g[j0 + 3] = (double)(sgn * q->sg[j0 + 3]) * s3;
-    }
-    for (; j0 < nw; j0++) q->g[j0] = (double)(sgn * q->sg[j0]) * dqp_dot(q->A + (size_t)q->W[j0] * n, a, n);
+    /* g = N_W a, one vectorised dot a row (four rows at a time in one pass over a came out
+     * slower: the compiler vectorises across the four sums, with shuffles) */
+    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
     for (int j = 0; j < nw; j++) {
         const double *Rj = q->R + (size_t)j * cap;
         q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
@@ -138,6 +126,20 @@ DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
         for (int k = 0; k < n; k++) q->z[k] -= c * aj[k];
     }
     return dqp_dot(q->z, q->z, n) + slack;
+}
+
+/* For row p (side sgn): g = N_W n and w = R^-T g only, and returned the new pivot squared of the
+ * Gram factor, |n|^2 (+ rho for a soft row) - |w|^2 (= |z|^2 of dqp_project, slacks included):
+ * all that appending p needs, without r and z (the warm start appends a row at a time) */
+DQP_CLONES static double dqp_pivot(Dqp *q, int p, int sgn) {
+    const int nw = q->nw, n = q->n, cap = q->cap;
+    const double *a = q->A + (size_t)p * n;
+    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
+    for (int j = 0; j < nw; j++) {
+        const double *Rj = q->R + (size_t)j * cap;
+        q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
+    }
+    return dqp_dot(a, a, n) + (q->soft[p] ? q->rho : 0.0) - dqp_dot(q->w, q->w, nw);
 }
 
 /* W += row p (side sgn), with w from dqp_project and zz = |z|^2 its new pivot squared */
@@ -304,25 +306,10 @@ int dqp_solve_cols(int n, int m, const double *Mt, int ld, const double *f, cons
     return dqp_run(n, m, NULL, Mt, ld, f, bu, bl, sense, rho_soft, primal_tol, max_iter, y, lam, iterations);
 }
 
-static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, const double *f, const double *bu,
-                   const double *bl, const int *sense, double rho_soft, double primal_tol, int max_iter, double *y,
-                   double *lam, int *iterations) {
-    int nsoft = 0;
-    for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
-    Dqp Q, *q = &Q;
+/* q's arrays in mem (doubles) and imem (ints), sized for at most cap working rows */
+static void dqp_bind(Dqp *q, double *mem, int *imem, int n, int m, int cap) {
     q->n = n;
     q->m = m;
-    q->cap = n + nsoft > 0 ? n + nsoft : 1;
-    q->rho = rho_soft;
-    const size_t cap = (size_t)q->cap;
-    const size_t nd = 2 * (size_t)m * n + 4 * (size_t)m + 3 * (size_t)n + cap * cap + 5 * cap + 1;
-    double *mem = (double *)malloc(nd * sizeof(double));
-    int *imem = (int *)calloc(3 * (size_t)m + 4 * cap + 1, sizeof(int));
-    if (!mem || !imem) {
-        free(mem);
-        free(imem);
-        return DQP_NO_MEMORY;
-    }
     double *pp = mem;
     q->A = pp, pp += (size_t)m * n;
     q->At = pp, pp += (size_t)m * n;
@@ -333,7 +320,7 @@ static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, cons
     q->x = pp, pp += n;
     q->fN = pp, pp += n;
     q->z = pp, pp += n;
-    q->R = pp, pp += cap * cap;
+    q->R = pp, pp += (size_t)cap * cap;
     q->u = pp, pp += cap;
     q->g = pp, pp += cap;
     q->w = pp, pp += cap;
@@ -342,9 +329,79 @@ static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, cons
     q->soft = imem + m;
     q->inW = imem + 2 * (size_t)m;
     q->W = imem + 3 * (size_t)m;
-    q->sg = q->W + 2 * cap;
+    q->sg = q->W + 2 * (size_t)cap;
+}
+
+static size_t dqp_doubles(int n, int m, int cap) {
+    return 2 * (size_t)m * n + 4 * (size_t)m + 3 * (size_t)n + (size_t)cap * cap + 5 * (size_t)cap + 1;
+}
+
+static size_t dqp_ints(int m, int cap) { return 3 * (size_t)m + 4 * (size_t)cap + 1; }
+
+static int dqp_core(Dqp *q, int rows_ready, const double *M, const double *Mt, int ld, const double *f,
+                    const double *bu, const double *bl, const int *sense, double rho_soft, double primal_tol,
+                    int max_iter, double *y, double *lam, int *iterations);
+
+static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, const double *f, const double *bu,
+                   const double *bl, const int *sense, double rho_soft, double primal_tol, int max_iter, double *y,
+                   double *lam, int *iterations) {
+    int nsoft = 0;
+    for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
+    const int cap = n + nsoft > 0 ? n + nsoft : 1;
+    double *mem = (double *)malloc(dqp_doubles(n, m, cap) * sizeof(double));
+    int *imem = (int *)malloc(dqp_ints(m, cap) * sizeof(int));
+    if (!mem || !imem) {
+        free(mem);
+        free(imem);
+        return DQP_NO_MEMORY;
+    }
+    Dqp Q;
+    dqp_bind(&Q, mem, imem, n, m, cap);
+    const int flag = dqp_core(&Q, 0, M, Mt, ld, f, bu, bl, sense, rho_soft, primal_tol, max_iter, y, lam, iterations);
+    free(mem);
+    free(imem);
+    return flag;
+}
+
+int dqp_work_init(DqpWork *w, int n, int m) {
+    w->n = n, w->m = m, w->cap = n + m > 0 ? n + m : 1, w->rows_ready = 0;
+    w->mem = (double *)malloc(dqp_doubles(n, m, w->cap) * sizeof(double));
+    w->imem = (int *)malloc(dqp_ints(m, w->cap) * sizeof(int));
+    if (!w->mem || !w->imem) {
+        dqp_work_free(w);
+        return DQP_NO_MEMORY;
+    }
+    return 0;
+}
+
+void dqp_work_free(DqpWork *w) {
+    free(w->mem);
+    free(w->imem);
+    w->mem = NULL, w->imem = NULL;
+}
+
+int dqp_work_solve_cols(DqpWork *w, const double *Mt, int ld, const double *f, const double *bu, const double *bl,
+                        const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+                        int *iterations) {
+    Dqp Q;
+    dqp_bind(&Q, w->mem, w->imem, w->n, w->m, w->cap);
+    const int flag = dqp_core(&Q, w->rows_ready, NULL, Mt, ld, f, bu, bl, sense, rho_soft, primal_tol, max_iter, y,
+                              lam, iterations);
+    w->rows_ready = 1;
+    return flag;
+}
+
+static int dqp_core(Dqp *q, int rows_ready, const double *M, const double *Mt, int ld, const double *f,
+                    const double *bu, const double *bl, const int *sense, double rho_soft, double primal_tol,
+                    int max_iter, double *y, double *lam, int *iterations) {
+    const int n = q->n, m = q->m;
+    int nsoft = 0;
+    for (int i = 0; i < m; i++) nsoft += (sense[i] & DQP_SOFT) ? 1 : 0;
+    q->cap = n + nsoft > 0 ? n + nsoft : 1;
+    q->rho = rho_soft;
     q->nw = 0;
-    dqp_rows_from(q, M, Mt, ld);
+    memset(q->inW, 0, (size_t)m * sizeof(int));
+    if (!rows_ready) dqp_rows_from(q, M, Mt, ld);
     for (int i = 0; i < m; i++) {
         const double s = q->nrm[i];
         q->bu[i] = bu[i] >= 1e29 ? INFINITY : bu[i] / s;
@@ -361,7 +418,7 @@ static int dqp_run(int n, int m, const double *M, const double *Mt, int ld, cons
             if (!(pass == 0 ? q->eq[i] : warm)) continue;
             const int sgn = (warm && (sense[i] & DQP_LOWER)) ? -1 : 1;
             if (warm && !isfinite(sgn > 0 ? q->bu[i] : q->bl[i])) continue;
-            const double zz = dqp_project(q, i, sgn, 1);
+            const double zz = dqp_pivot(q, i, sgn);
             if (zz < DQP_DEPENDENT) continue;
             dqp_append(q, i, sgn, zz);
         }
@@ -448,7 +505,5 @@ out:
         if (flag == DQP_OPTIMAL && q->soft[p] && fabs(q->rho * q->u[j]) > primal_tol) flag = DQP_SOFT_OPTIMAL;
     }
     *iterations = it;
-    free(mem);
-    free(imem);
     return flag;
 }

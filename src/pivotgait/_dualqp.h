@@ -24,4 +24,20 @@ int dqp_solve_cols(int n, int m, const double *Mt, int ld, const double *f, cons
                    const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
                    int *iterations);
 
+/* Work space for QPs that share their rows M (the QPs of one SQP iteration): the rows are scaled
+ * and transposed by the first solve after rows_ready is set to 0, and the memory is allocated once
+ * (for up to n + m working rows). */
+typedef struct {
+    int n, m, cap;
+    int rows_ready; /* 0: M changed since the last solve */
+    double *mem;
+    int *imem;
+} DqpWork;
+
+int dqp_work_init(DqpWork *w, int n, int m); /* 0 or DQP_NO_MEMORY */
+void dqp_work_free(DqpWork *w);
+int dqp_work_solve_cols(DqpWork *w, const double *Mt, int ld, const double *f, const double *bu, const double *bl,
+                        const int *sense, double rho_soft, double primal_tol, int max_iter, double *y, double *lam,
+                        int *iterations);
+
 #endif

@@ -146,9 +146,11 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
                       ((size_t)rows * n + 4 * (size_t)rows + 3 * (size_t)n) /* polish */ + 16;
     double *mem = (double *)malloc(nd * sizeof(double));
     int *imem = (int *)malloc((6 * (size_t)rows + (size_t)n2 + 4) * sizeof(int));
-    if (!mem || !imem) {
+    DqpWork qpw = {0}; /* the QPs' work space: one allocation, the rows scaled once an iteration */
+    if (!mem || !imem || dqp_work_init(&qpw, n, rows)) {
         free(mem);
         free(imem);
+        dqp_work_free(&qpw);
         return S_NO_MEMORY;
     }
     double *pp = mem;
@@ -195,8 +197,8 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
 #define SQ_QP(SENSE, D, FLAG, LAM)                                                                                  \
     do {                                                                                                           \
         int its_;                                                                                                  \
-        (FLAG) = dqp_solve_cols(n, rows, X, rows + 1, f, bu, bl, (SENSE), opt[O_RHO_SOFT], opt[O_PRIMAL_TOL],     \
-                                (int)opt[O_QP_MAX_ITER], y, (LAM), &its_);                                         \
+        (FLAG) = dqp_work_solve_cols(&qpw, X, rows + 1, f, bu, bl, (SENSE), opt[O_RHO_SOFT], opt[O_PRIMAL_TOL],  \
+                                     (int)opt[O_QP_MAX_ITER], y, (LAM), &its_);                                    \
         if ((FLAG) == DQP_NO_MEMORY) {                                                                             \
             result = S_NO_MEMORY;                                                                                  \
             goto done;                                                                                             \
@@ -232,6 +234,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             result = S_FALLBACK;
             goto done;
         }
+        qpw.rows_ready = 0; /* X is new */
         for (int i = 0; i < n; i++) {
             bu[i] = P->ub[i] - z[i];
             bl[i] = P->lb[i] - z[i];
@@ -250,7 +253,13 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
         if (flag < 0 && flag != DQP_INFEASIBLE && !after_soft) SQ_QP(sense, d, flag, lam);
         int soft_violated = 0;
         if (flag < 0) {
-            if (warm_soft_ok) SQ_QP(warm_soft, d, flag, lam);
+            if (warm_soft_ok) {
+                SQ_QP(warm_soft, d, flag, lam);
+            } else if (flag == DQP_INFEASIBLE) {
+                /* the elastic QP starts from the working set that proved the hard one infeasible */
+                sq_warm_sense(sense_soft, lam, rows, n, n + 3, warm_soft);
+                SQ_QP(warm_soft, d, flag, lam);
+            }
             if (flag < 0) SQ_QP(sense_soft, d, flag, lam);
             if (flag < 0 && has_trust) {
                 for (int i = 0; i < n; i++) bu[i] = P->ub[i] - z[i], bl[i] = P->lb[i] - z[i];
@@ -478,6 +487,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
 done:
 #undef SQ_QP
 #undef SQ_MERIT
+    dqp_work_free(&qpw);
     free(mem);
     free(imem);
     return result;

@@ -304,6 +304,9 @@ def solve(
             # the goal cannot be met by this step within the limits: elastic goal rows
             if warm_soft is not None:
                 d, flag, lam = qp.solve(bu, bl, warm_soft)
+            elif flag == _DAQP_INFEASIBLE:
+                # from the working set that proved the hard QP infeasible
+                d, flag, lam = qp.solve(bu, bl, _warm_sense(sense_soft, lam, n, n + 3))
             if flag < 0:
                 d, flag, lam = qp.solve(bu, bl, sense_soft)
             if flag < 0 and trust is not None:
