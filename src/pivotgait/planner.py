@@ -571,8 +571,10 @@ def k_search(
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
         closest = min(tried, key=lambda s: s.goal_error)
-        path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
+        # the warm start of k + 1 from the closest try (made only when k + 1 comes)
+        path = None
         if sol is None:
+            path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
             worst = tried[-1]
             attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
             near_miss = (prob, err_k) if method != "paper" and err_k < _DOWN_GATE else None
@@ -598,6 +600,7 @@ def k_search(
         problems = result.check()
         if problems:
             attempts.append(Attempt(k, "limit", err_k, "; ".join(str(v) for v in problems[:3])))
+            path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
             continue
         attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
         result.attempts = tuple(attempts)
