@@ -129,9 +129,40 @@ static int sq_polish(const SqpProblem *P, double *z, double clr, double clearanc
 
 /* sqp.solve's loop (trust and record as there, the history left to Python). Returns a status
  * code; z (in/out, n), *iters_out, out2 = (goal error, objective). */
+/* The QP's linear rows: A_lin's rows, a row and the next one that is its exact negative (the two
+ * sides of one limit, lo <= a'z <= hi, as Problem builds them) merged into one two-sided row.
+ * Row r is A_lin's row iu[r]; il[r] is its negative's index, or -1 (one-sided). Returns the
+ * number of merged rows. */
+static int sq_merge_linear(const SqpProblem *P, int *iu, int *il) {
+    const int n = P->n, n_lin = P->n_lin;
+    int m = 0;
+    for (int i = 0; i < n_lin; i++) {
+        const double *a = P->Al + (size_t)i * n;
+        int pair = i + 1 < n_lin;
+        for (int j = 0; pair && j < n; j++) pair = a[n + j] == -a[j];
+        iu[m] = i;
+        il[m] = pair ? i + 1 : -1;
+        m++;
+        if (pair) i++;
+    }
+    return m;
+}
+
+/* bu = b[iu] - a'z, bl = -(b[il] + a'z) (the room of each merged linear row at z; -inf one-sided) */
+static void sq_merged_slack(const SqpProblem *P, const int *iu, const int *il, int m, const double *z, double *bu,
+                            double *bl) {
+    for (int r = 0; r < m; r++) {
+        const double *row = P->Al + (size_t)iu[r] * P->n;
+        double az = 0.0;
+        for (int j = 0; j < P->n; j++) az += row[j] * z[j];
+        bu[r] = P->bl_lin[iu[r]] - az;
+        bl[r] = il[r] >= 0 ? -(P->bl_lin[il[r]] + az) : -SQ_INF;
+    }
+}
+
 static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale, double *z, int *iters_out,
                     double *out2) {
-    const int n = P->n, n2 = P->n2, n_lin = P->n_lin, rows = P->rows, arows = rows - n;
+    const int n = P->n, n2 = P->n2, n_lin = P->n_lin, rows0 = P->rows, arows0 = rows0 - n;
     const int max_iter = (int)opt[O_MAX_ITER];
     const double goal_tol = opt[O_GOAL_TOL], accept_tol = opt[O_ACCEPT_TOL], opt_tol = opt[O_OPT_TOL];
     const double trust = opt[O_TRUST], clearance = opt[O_CLEARANCE];
@@ -139,33 +170,41 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     const int has_trust = !isnan(trust);
     const int stall_max = (int)opt[O_STALL_ITERATIONS], stuck_max = (int)opt[O_STUCK_ITERATIONS];
     const double stall_gain = opt[O_STALL_GAIN];
-    /* memory: doubles, then ints */
-    const size_t nd = (size_t)arows * n /* A */ + 3 /* r */ + 2 * (size_t)n /* g, d */ + 2 * (size_t)n * n /* H, L */ +
-                      (size_t)(rows + 1) * n /* X: M by columns */ + n /* f */ + 4 * (size_t)rows /* bu, bl, lam, lam2 */ + n2 /* gap */ +
+    /* memory: doubles, then ints (sized for the unmerged rows, rows0) */
+    const size_t nd = 2 * (size_t)arows0 * n /* A, Apol */ + 3 /* r */ + 2 * (size_t)n /* g, d */ + 2 * (size_t)n * n /* H, L */ +
+                      (size_t)(rows0 + 1) * n /* X: M by columns */ + n /* f */ + 4 * (size_t)rows0 /* bu, bl, lam, lam2 */ + n2 /* gap */ +
                       6 * (size_t)n /* y, zt, zs, zp, z_prev, d2 */ +
-                      ((size_t)rows * n + 4 * (size_t)rows + 3 * (size_t)n) /* polish */ + 16;
+                      ((size_t)rows0 * n + 4 * (size_t)rows0 + 3 * (size_t)n) /* polish */ + 16;
     double *mem = (double *)malloc(nd * sizeof(double));
-    int *imem = (int *)malloc((6 * (size_t)rows + (size_t)n2 + 4) * sizeof(int));
+    int *imem = (int *)malloc((6 * (size_t)rows0 + (size_t)n2 + 2 * (size_t)n_lin + 4) * sizeof(int));
     DqpWork qpw = {0}; /* the QPs' work space: one allocation, the rows scaled once an iteration */
-    if (!mem || !imem || dqp_work_init(&qpw, n, rows)) {
+    if (!mem || !imem) {
         free(mem);
         free(imem);
-        dqp_work_free(&qpw);
+        return S_NO_MEMORY;
+    }
+    int *iu = imem + 6 * (size_t)rows0 + n2, *il = iu + n_lin;
+    const int n_lm = sq_merge_linear(P, iu, il);
+    const int rows = n + 3 + n_lm + n2, arows = rows - n; /* the QP rows [box; goal; linear; clearance] */
+    if (dqp_work_init(&qpw, n, rows)) {
+        free(mem);
+        free(imem);
         return S_NO_MEMORY;
     }
     double *pp = mem;
-    double *A = pp; pp += (size_t)arows * n;
+    double *A = pp; pp += (size_t)arows0 * n;
+    double *Apol = pp; pp += (size_t)arows0 * n; /* sq_polish's rows, with A_lin unmerged */
     double *r = pp; pp += 3;
     double *g = pp; pp += n;
     double *d = pp; pp += n;
     double *H = pp; pp += (size_t)n * n;
     double *L = pp; pp += (size_t)n * n;
-    double *X = pp; pp += (size_t)(rows + 1) * n;
+    double *X = pp; pp += (size_t)(rows0 + 1) * n;
     double *f = pp; pp += n;
-    double *bu = pp; pp += rows;
-    double *bl = pp; pp += rows;
-    double *lam = pp; pp += rows;
-    double *lam2 = pp; pp += rows;
+    double *bu = pp; pp += rows0;
+    double *bl = pp; pp += rows0;
+    double *lam = pp; pp += rows0;
+    double *lam2 = pp; pp += rows0;
     double *gap = pp; pp += n2;
     double *y = pp; pp += n;
     double *zt = pp; pp += n;
@@ -174,9 +213,9 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     double *z_prev = pp; pp += n;
     double *d2 = pp; pp += n;
     double *pwork = pp;
-    int *sense = imem, *sense_soft = imem + rows, *warm = imem + 2 * (size_t)rows;
-    int *warm_soft = imem + 3 * (size_t)rows, *again = imem + 4 * (size_t)rows;
-    int *axis = imem + 6 * (size_t)rows;
+    int *sense = imem, *sense_soft = imem + rows0, *warm = imem + 2 * (size_t)rows0;
+    int *warm_soft = imem + 3 * (size_t)rows0, *again = imem + 4 * (size_t)rows0;
+    int *axis = imem + 6 * (size_t)rows0;
 
     int status = S_MAX_ITER, it = 0, result = 0;
     double nu = 10.0, mu[2] = {0.0, 0.0};
@@ -190,9 +229,11 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
     for (int i = n; i < n + 3; i++) sense[i] = SQ_SENSE_EQ;
     for (int i = 0; i < rows; i++) sense_soft[i] = sense[i];
     for (int i = n; i < n + 3; i++) sense_soft[i] = SQ_SENSE_EQ_SOFT;
-    for (int i = n + 3 + n_lin; i < rows; i++) sense_soft[i] = SQ_SOFT;
+    for (int i = n + 3 + n_lm; i < rows; i++) sense_soft[i] = SQ_SOFT;
     for (int q = 0; q < n2; q++) axis[q] = -1;
-    memcpy(A + 3 * (size_t)n, P->Al, (size_t)n_lin * n * sizeof(double)); /* the linear rows, once */
+    for (int r0 = 0; r0 < n_lm; r0++) /* the linear rows, once */
+        memcpy(A + (size_t)(3 + r0) * n, P->Al + (size_t)iu[r0] * n, (size_t)n * sizeof(double));
+    memcpy(Apol + 3 * (size_t)n, P->Al, (size_t)n_lin * n * sizeof(double));
 
 #define SQ_QP(SENSE, D, FLAG, LAM)                                                                                  \
     do {                                                                                                           \
@@ -221,7 +262,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             goto done;
         }
         const int curv = mu[0] != 0.0 || mu[1] != 0.0;
-        if (eval_core(n2, n_lin, n, curv, z, P->prm, P->pd, P->Ly, P->yc, mu, r, A, g, H, gap, axis, &V)) {
+        if (eval_core(n2, n_lm, n, curv, z, P->prm, P->pd, P->Ly, P->yc, mu, r, A, g, H, gap, axis, &V)) {
             result = S_NO_MEMORY;
             goto done;
         }
@@ -245,8 +286,8 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             }
         }
         for (int i = 0; i < 3; i++) bu[n + i] = bl[n + i] = -r[i];
-        sq_linear_slack(P, z, bu + n + 3, 0.0);
-        for (int q = 0; q < n2; q++) bl[n + 3 + n_lin + q] = clr - gap[q];
+        sq_merged_slack(P, iu, il, n_lm, z, bu + n + 3, bl + n + 3);
+        for (int q = 0; q < n2; q++) bl[n + 3 + n_lm + q] = clr - gap[q];
         int flag = -10;
         const int after_soft = warm_soft_ok;
         if (!after_soft && warm_ok) SQ_QP(warm, d, flag, lam);
@@ -440,7 +481,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             }
             if ((v[3] > v[2] ? v[3] : v[2]) < 1e-5 && !polish_failed) {
                 memcpy(zp, z, (size_t)n * sizeof(double));
-                if (sq_polish(P, zp, clr, clearance, A, r, g, H, gap, pwork)) {
+                if (sq_polish(P, zp, clr, clearance, Apol, r, g, H, gap, pwork)) {
                     result = S_NO_MEMORY;
                     goto done;
                 }
@@ -449,7 +490,6 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
                     result = S_NO_MEMORY;
                     goto done;
                 }
-                /* sq_polish overwrote A's goal and clearance rows: re-evaluated next iteration */
                 if (vp[0] <= accept_tol && (vp[3] > vp[2] ? vp[3] : vp[2]) <= 1e-8 && vp[1] <= 1e-8) {
                     memcpy(z, zp, (size_t)n * sizeof(double));
                     status = S_SOLVED;
@@ -467,7 +507,7 @@ static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale
             goto done;
         }
         if (status != S_SOLVED && sq_max4(v) < 1e-3) {
-            if (sq_polish(P, z, clr, clearance, A, r, g, H, gap, pwork) || sq_violations(P, z, clearance, v)) {
+            if (sq_polish(P, z, clr, clearance, Apol, r, g, H, gap, pwork) || sq_violations(P, z, clearance, v)) {
                 result = S_NO_MEMORY;
                 goto done;
             }
