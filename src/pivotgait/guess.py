@@ -35,6 +35,16 @@ FloatArray = NDArray[np.float64]
 __all__ = ["initial_guess", "stance_length", "stance_path"]
 
 
+def _unit_steps(count: int) -> FloatArray:
+    """``np.linspace(0, 1, count)``, the same numbers, without its overhead (a plan makes
+    several guesses a k; the planner's time per start matters)."""
+    s = np.arange(count, dtype=float)
+    if count > 1:
+        s *= 1.0 / (count - 1)
+        s[-1] = 1.0
+    return s
+
+
 def stance_length(prob: Problem, shape: str) -> float:
     """Distance between the two feet of every guessed stance [m]: ``l_d``, longer for ``"stride"``."""
     if shape == "stride":
@@ -58,10 +68,10 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
     x0, y0, th0, l10, _ = prob.start
     xd, yd, thd = prob.goal
     l_goal = stance_length(prob, shape)
-    c0 = np.array([x0, y0]) + 0.5 * l10 * np.array([math.cos(th0), math.sin(th0)])
-    cd = np.array([xd, yd]) + 0.5 * l_goal * np.array([math.cos(thd), math.sin(thd)])
-    s = np.linspace(0.0, 1.0, k + 1)
+    c0 = np.array([x0 + 0.5 * l10 * math.cos(th0), y0 + 0.5 * l10 * math.sin(th0)])
+    cd = np.array([xd + 0.5 * l_goal * math.cos(thd), yd + 0.5 * l_goal * math.sin(thd)])
     if shape == "line" or k < 3:
+        s = _unit_steps(k + 1)
         centres = c0[None, :] + s[:, None] * (cd - c0)[None, :]
         sig = th0 + s * (thd - th0)
         return centres, sig
@@ -83,24 +93,26 @@ def _stances(prob: Problem, shape: str, backward: bool) -> tuple[FloatArray, Flo
         mid -= 2 * math.pi
     if prob.turn == "ccw" and mid < th0:
         mid += 2 * math.pi
-    t = np.arange(k + 1, dtype=float)
-    sig = np.where(
-        t <= t1,
-        th0 + (mid - th0) * t / t1,
-        np.where(t <= t2, mid, mid + (thd - mid) * (t - t2) / max(1, k - t2)),
-    )
-    f = np.clip((t - t1 / 2) / max(1e-9, (t2 + (k - t2) / 2) - t1 / 2), 0.0, 1.0)
+    # per stance t (a few of them: plain floats, the same arithmetic as numpy's, less overhead)
+    span, walk = max(1, k - t2), max(1e-9, (t2 + (k - t2) / 2) - t1 / 2)
+    sig_t = [
+        th0 + (mid - th0) * t / t1 if t <= t1 else (mid if t <= t2 else mid + (thd - mid) * (t - t2) / span)
+        for t in map(float, range(k + 1))
+    ]
+    f = np.array([min(max((t - t1 / 2) / walk, 0.0), 1.0) for t in map(float, range(k + 1))])
     centres = c0[None, :] + f[:, None] * dvec[None, :]
-    return centres, sig
+    return centres, np.array(sig_t)
 
 
 def _resample(prob: Problem, path: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
     """Stances of an earlier attempt resampled to ``k + 1`` stances, ending at the goal."""
     centres_in, sig_in = path
     k = prob.k
-    s_in = np.linspace(0.0, 1.0, centres_in.shape[0])
-    s = np.linspace(0.0, 1.0, k + 1)
-    centres = np.column_stack([np.interp(s, s_in, centres_in[:, i]) for i in range(2)])
+    s_in = _unit_steps(centres_in.shape[0])
+    s = _unit_steps(k + 1)
+    centres = np.empty((k + 1, 2))
+    centres[:, 0] = np.interp(s, s_in, centres_in[:, 0])
+    centres[:, 1] = np.interp(s, s_in, centres_in[:, 1])
     sig = np.interp(s, s_in, sig_in)
     return centres, sig
 
@@ -139,24 +151,24 @@ def initial_guess(
     feet = np.empty((2 * k + 2, 2))
     feet[0] = (x0, y0)
     feet[1] = (x0 + l10 * math.cos(th0), y0 + l10 * math.sin(th0))
-    half = 0.5 * l_mid * np.column_stack((np.cos(sig[1:]), np.sin(sig[1:])))
+    half = np.empty((k, 2))
+    half[:, 0] = np.cos(sig[1:])
+    half[:, 1] = np.sin(sig[1:])
+    half *= 0.5 * l_mid
     feet[2::2] = centres[1:] - half
     feet[3::2] = centres[1:] + half
     feet[2 * k] = prob.goal[:2]
     # segment angles (left -> right) and lengths from the footsteps
-    seg = np.diff(feet, axis=0)
-    sign = np.ones(2 * k + 1)
-    sign[1::2] = -1.0
-    vec = seg * sign[:, None]
+    vec = feet[1:] - feet[:-1]
+    vec[1::2] *= -1.0
     lam_all = np.hypot(vec[:, 0], vec[:, 1])
     ang = np.arctan2(vec[:, 1], vec[:, 0])
     # sigma_j = sigma_{j-1} + wrap(ang_j - sigma_{j-1}) from sigma_0 = theta_0: the
     # wrapped increments of the angle sequence, summed
     ang[0] = th0
-    inc = np.diff(ang)
-    w = math.pi - np.remainder(math.pi - inc, 2.0 * math.pi)  # wrapped into (-pi, pi]
-    p = sign[1:] * w
+    w = math.pi - np.remainder(math.pi - (ang[1:] - ang[:-1]), 2.0 * math.pi)  # wrapped into (-pi, pi]
+    w[::2] *= -1.0  # the chain's sign pattern: the even entries negated
     z = np.zeros(prob.n)
-    z[: prob.n_p] = p
+    z[: prob.n_p] = w
     z[prob.n_p : prob.n_p + prob.n_lam] = lam_all[1:]
-    return np.clip(z, prob.lb, prob.ub)
+    return np.minimum(np.maximum(z, prob.lb), prob.ub)
