@@ -71,3 +71,10 @@ def test_path_guess_resamples_an_earlier_stance_path():
 def test_stride_stances_are_longer():
     prob = _prob((2.0, 0.0, 0.0), 6)
     assert stance_length(prob, "stride") > stance_length(prob, "line")
+
+
+def test_unit_steps_are_linspace_bit_for_bit() -> None:
+    from pivotgait.guess import _unit_steps
+
+    for count in range(1, 80):
+        assert np.array_equal(_unit_steps(count), np.linspace(0.0, 1.0, count)), count
