@@ -133,13 +133,38 @@ def run_plan(g: Goal, method: str) -> dict[str, Any]:
     }
 
 
+def cpu_ticks() -> tuple[int, int]:
+    """``(busy, steal)`` clock ticks of all CPUs so far (Linux ``/proc/stat``; (0, 0) elsewhere).
+
+    Steal is the time the hypervisor gave this machine's virtual CPUs to others while they
+    had work: on a shared host it slows the planner's helper thread most, which needs the
+    second virtual CPU at the very moments the first one is busy.
+    """
+    try:
+        with open("/proc/stat") as fh:
+            f = [int(v) for v in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return 0, 0
+    user, nice, system, _idle, _iowait, irq, softirq, steal = f
+    return user + nice + system + irq + softirq, steal
+
+
+STEAL: dict[str, list[int]] = {}
+"""Per method: ``[busy, steal]`` ticks summed over its timed plans (:func:`run_plan_timed`)."""
+
+
 def run_plan_timed(g: Goal, method: str) -> dict[str, Any]:
     """:func:`run_plan` that also times a plan that ends in :class:`InfeasibleError`."""
+    c0 = cpu_ticks()
     t0 = time.perf_counter()
     b0 = ipopt.BUILD_SECONDS[0]
     rec = run_plan(g, method)
     if not math.isfinite(rec["ms"]):
         rec["ms"] = (time.perf_counter() - t0 - (ipopt.BUILD_SECONDS[0] - b0)) * 1e3
+    c1 = cpu_ticks()
+    acc = STEAL.setdefault(method, [0, 0])
+    acc[0] += c1[0] - c0[0]
+    acc[1] += c1[1] - c0[1]
     return rec
 
 
@@ -347,6 +372,7 @@ def main(argv: list[str] | None = None) -> int:
     goals = make_goals(n_rand)
     date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     load0 = os.getloadavg()
+    ticks0 = cpu_ticks()
     mach = machine()  # at the start: the code the run imports
     t_start = time.perf_counter()
     N = len(goals)
@@ -410,6 +436,7 @@ def main(argv: list[str] | None = None) -> int:
             "elapsed_s": elapsed,
             "load": load0,
             "load_end": os.getloadavg(),
+            "steal": _steal_shares(ticks0),
             "import": imp,
             "machine": mach,
             "build_s": ipopt.BUILD_SECONDS[0],
@@ -445,6 +472,29 @@ def _profile_excerpt(text: str, rows: int = 16) -> list[str]:
     return out
 
 
+def _steal_line(steal: dict[str, float] | None) -> str:
+    if not steal:
+        return "CPU time stolen by the hypervisor: not measured."
+    during = ", ".join(
+        f"{label} {steal[m]:.0f} %"
+        for m, label in (("pivotgait", "default"), ("pivotgait-1t", "threads=1"))
+        if m in steal
+    )
+    return (
+        f"CPU time stolen by the hypervisor (`/proc/stat` steal / (busy + steal)): {steal['run']:.0f} % over"
+        f" the run; during pivotgait's plans: {during}."
+    )
+
+
+def _steal_shares(ticks0: tuple[int, int]) -> dict[str, float]:
+    """Stolen share of the CPU time [%]: over the whole run, and during each method's plans."""
+    busy, steal = (b - a for a, b in zip(ticks0, cpu_ticks(), strict=True))
+    out = {"run": 100.0 * steal / max(1, busy + steal)}
+    for m, (b, st) in STEAL.items():
+        out[m] = 100.0 * st / max(1, b + st)
+    return out
+
+
 HEADER = """# pivotgait benchmark results
 
 Command: `{command}` (wrote this file; per-goal records in `benchmarks/results.json`, profile in
@@ -452,6 +502,7 @@ Command: `{command}` (wrote this file; per-goal records in `benchmarks/results.j
 
 - Date: {date}; the run took {minutes:.1f} min; load average {load0:.2f} at start, {load1:.2f} at
   end (the machine was shared with other work: absolute times are noisy, per-goal ratios less so).
+  {steal}
 - Machine: {cpu}, {ncpu} CPUs, {tpc} thread(s) per core; one process, BLAS threads pinned to 1.
 - pivotgait's default plans with `threads=2` on a machine with 2 or more CPUs: a helper thread
   computes the k search's next starts ahead (the same plans, bit for bit); the row
@@ -586,6 +637,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         minutes=meta["elapsed_s"] / 60,
         load0=meta["load"][0],
         load1=meta["load_end"][0],
+        steal=_steal_line(meta.get("steal")),
         cpu=m.get("Model name", "?"),
         ncpu=m.get("CPU(s)", "?"),
         tpc=m.get("Thread(s) per core", "?"),
