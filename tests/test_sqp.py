@@ -100,6 +100,32 @@ def test_compiled_loop_follows_the_python_loop(monkeypatch):
 
 
 @pytest.mark.skipif(sqp._kernels is None, reason="pivotgait._kernels not built")
+@pytest.mark.parametrize("goal", [(1.0, 1.0, np.pi), (1.0, -1.0, 0.0), (-1.5, 0.5, 2.0)])
+def test_compiled_loop_with_one_sided_linear_rows(goal, monkeypatch):
+    """A commanded turn adds one-sided linear rows next to the two-sided limits the compiled
+    loop merges into single QP rows (``sq_merge_linear``): its solves still follow the Python
+    loop's (which keeps every row of A_lin)."""
+    import pivotgait
+
+    prob0 = pivotgait.plan(goal, turn="cw", threads=1).solution.problem
+    A, i, merged, single = prob0.A_lin, 0, 0, 0
+    while i < len(A):  # the compiled loop's pairing: a row and the next one, its negative
+        paired = i + 1 < len(A) and np.array_equal(A[i + 1], -A[i])
+        merged, single, i = merged + paired, single + (not paired), i + 1 + paired
+    assert merged > 0 and single > 0  # both kinds of rows are there
+    for shape, backward in (("line", False), ("turn", False), ("turn", True)):
+        z0 = initial_guess(prob0, shape=shape, backward=backward)
+        monkeypatch.setattr(sqp, "COMPILED_LOOP", False)
+        ref = sqp.solve(prob0, z0)
+        monkeypatch.setattr(sqp, "COMPILED_LOOP", True)
+        fast = sqp.solve(prob0, z0)
+        assert fast.status == ref.status
+        if ref.success:
+            assert fast.z == pytest.approx(ref.z, abs=1e-6)
+            assert prob0.violations(fast.z)["linear"] <= 1e-9
+
+
+@pytest.mark.skipif(sqp._kernels is None, reason="pivotgait._kernels not built")
 def test_compiled_loop_rejects_inconsistent_buffers():
     prob = _problem()
     z = initial_guess(prob)

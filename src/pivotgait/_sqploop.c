@@ -5,6 +5,10 @@
  * solvers/sqp.py keeps the Python loop as the reference and for what this one leaves out (the
  * objective history of `record=True`, and a Hessian the positive-definite shift cannot make
  * definite); tests/test_kernels.py checks that both loops reach the same statuses and plans.
+ * Two differences of form, not of problem: the QP's linear rows are two-sided (the two sides of
+ * each limit that A_lin carries as a row and its negative are one row, sq_merge_linear: a
+ * quarter fewer QP rows), and the QPs of one iteration share one work space whose rows are
+ * scaled once (dqp_work_solve_cols). The QP, its solution and its multipliers are the same.
  */
 
 enum { /* opt[] layout: solvers/sqp.py, _loop_options */
