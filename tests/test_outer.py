@@ -106,3 +106,36 @@ def test_it_proves_more_than_the_distance_and_heading_bounds():
 def test_bad_k():
     with pytest.raises(ValueError, match="valid: an integer >= 1"):
         reach_bound(HRP2).support(0, 0.0, 0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    x=st.floats(-3, 3),
+    y=st.floats(-3, 3),
+    th=st.floats(-math.pi, math.pi),
+    k=st.integers(1, 9),
+    stance=st.sampled_from(["parallel", "free"]),
+)
+def test_margin_is_positive_exactly_where_k_is_excluded(x, y, th, k, stance):
+    """margin > 0 <=> excludes; moving the goal 0.1 m along the direction of the largest
+    projection past the support moves the margin by at most 0.1 m (a distance, in metres)."""
+    rb = reach_bound(HRP2)
+    g = np.array([x, y, heading_branch(0.0, th, None)])
+    kw = {"start": START, "final_stance": stance, "tol_m": CERTIFICATE_TOL, "tol_rad": CERTIFICATE_TOL}
+    m = rb.margin(k, goal=g, **kw)
+    assert (m > 0) == rb.excludes(k, goal=g, **kw)
+    if math.isfinite(m):
+        for dx, dy in ((0.1, 0.0), (0.0, 0.1), (-0.1, 0.0), (0.0, -0.1)):
+            m2 = rb.margin(k, goal=g + np.array([dx, dy, 0.0]), **kw)
+            assert abs(m2 - m) <= 0.1 + 1e-12
+
+
+def test_the_planners_own_plans_lie_inside_the_margin():
+    """A k the planner solved has margin <= 0, and the margin grows as the goal moves away."""
+    rb = reach_bound(HRP2)
+    kw = {"start": START, "final_stance": "parallel", "tol_m": CERTIFICATE_TOL, "tol_rad": CERTIFICATE_TOL}
+    p = pivotgait.plan((2.0, 1.0, 0.5), threads=1)
+    g = np.array([2.0, 1.0, 0.5])
+    m = rb.margin(p.sow, goal=g, **kw)
+    assert m <= 0.0
+    assert rb.margin(p.sow, goal=g * np.array([2.0, 2.0, 1.0]), **kw) > m

@@ -139,3 +139,43 @@ def test_k_search_runs_any_solver():
     assert calls and max(calls) == ours.sow
     assert theirs.sow == ours.sow
     assert [f.to_dict() for f in theirs.footsteps] == [f.to_dict() for f in ours.footsteps]
+
+
+@pytest.mark.parametrize("goal", [(-0.983, -2.098, 1.637), (-1.208, 1.032, 1.219)])
+def test_a_k_at_the_outer_bounds_edge_gets_no_retries(goal, monkeypatch):
+    """A k of 4 SoW or more whose goal lies within planner._RETRY_MARGIN of the outer bound's edge
+    is proved with the rough guesses alone: no trust-region retry runs there (with the rule off,
+    the same search retries it), and the plan has the same SoW either way."""
+    import numpy as np
+
+    from pivotgait import planner
+    from pivotgait.outer import reach_bound
+
+    trust_at: list[int] = []
+    solve = planner.sqp_solver.solve
+
+    def recording(prob, z0, **kw):
+        if kw.get("trust") is not None:
+            trust_at.append(prob.k)
+        return solve(prob, z0, **kw)
+
+    monkeypatch.setattr(planner.sqp_solver, "solve", recording)
+    monkeypatch.setattr(planner, "_RETRY_MARGIN", math.inf)
+    full = pivotgait.plan(goal, threads=1)
+    retried = set(trust_at)
+    g = np.array([goal[0], goal[1], planner.heading_branch(0.0, goal[2], None)])
+    start = np.array(planner.DEFAULT_START)
+    tol = planner.CERTIFICATE_TOL
+    margins = {
+        k: reach_bound(HRP2).margin(k, start=start, goal=g, final_stance="parallel", tol_m=tol, tol_rad=tol)
+        for k in retried
+    }
+    edge = {k for k, m in margins.items() if k >= planner._RETRY_MIN_K and -0.15 < m <= 0.0}
+    assert edge  # the rule has something to leave out
+    trust_at.clear()
+    monkeypatch.setattr(planner, "_RETRY_MARGIN", -0.15)
+    fast = pivotgait.plan(goal, threads=1)
+    assert not edge & set(trust_at)
+    assert fast.sow == full.sow
+    assert not independent_check(fast.to_dict(), HRP2)
+    assert not planner._at_edge(reach_bound(HRP2), start, g, "parallel", planner._RETRY_MIN_K - 1)

@@ -170,6 +170,33 @@ class ReachBound:
             tol_m: goal position tolerance a plan may leave [m].
             tol_rad: goal heading tolerance [rad].
         """
+        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
+        return bool(np.any(proj > sup + tol_m))
+
+    def margin(
+        self,
+        k: int,
+        *,
+        start: FloatArray,
+        goal: FloatArray,
+        final_stance: str,
+        tol_m: float,
+        tol_rad: float,
+    ) -> float:
+        """How far the goal lies beyond the outer bound of k SoW [m] (the arguments of
+        :meth:`excludes`): > 0 where it excludes k; near 0 from below, the goal lies at the
+        bound's edge, where the real reachable region (smaller) seldom reaches.
+
+        The largest, over the bound's directions, of the goal's projection past the bound's
+        support, less ``tol_m``; ``inf`` when no final yaw in range is reachable.
+        """
+        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
+        return float(np.max(proj - sup)) - tol_m
+
+    def _projection(
+        self, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The goal's projection on each of the bound's directions, and the support there [m]."""
         x0, y0, th0, l10, _ = (float(v) for v in start)
         dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
         dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
@@ -178,8 +205,7 @@ class ReachBound:
         rel = float(goal[2]) - th0
         spread = tol_rad + (self.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
         sup = self.support(k, rel - spread, rel + spread)
-        proj = ux * self._cos + uy * self._sin
-        return bool(np.any(proj > sup + tol_m))
+        return ux * self._cos + uy * self._sin, sup
 
 
 _BOUNDS: dict[Robot, ReachBound] = {}

@@ -189,6 +189,30 @@ def certified_lower_bound(
     return k
 
 
+_RETRY_MARGIN = -0.15
+"""A k of :data:`_RETRY_MIN_K` SoW or more whose goal lies within this of the outer bound's
+edge [m] (:meth:`ReachBound.margin`) gets no near-miss retries: the real reachable region,
+smaller than the bound, seldom reaches that far. Measured on 800 random goals (seeds 0, 1, 2,
+one thread): of the 393 k retried, 139 lay this near the edge and a retry solved 2 of them
+(42 of the 254 others); those 139 k took 0.75 s of the 3.9 s spent at retried k. With the rule,
+no plan of 1,400 goals (seeds 0-4) took a SoW more, and the median plan time fell 7-20 %."""
+
+
+_RETRY_MIN_K = 4
+"""The edge rule of :data:`_RETRY_MARGIN` holds from this k on: below, the bound is looser
+(the clearance it leaves out weighs more in a few short steps); both edge k that a retry
+solved in the 800 goals had 2 and 3 SoW."""
+
+
+def _at_edge(bound: Any, start: FloatArray, goal_branch: FloatArray, final_stance: str, k: int) -> bool:
+    """Whether k lies at the outer bound's edge for this goal (:data:`_RETRY_MARGIN`)."""
+    if k < _RETRY_MIN_K:
+        return False
+    tol = CERTIFICATE_TOL
+    margin = bound.margin(k, start=start, goal=goal_branch, final_stance=final_stance, tol_m=tol, tol_rad=tol)
+    return bool(margin > _RETRY_MARGIN)
+
+
 def certificate_attempts(k_first: int, k_simple: int) -> list[Attempt]:
     """The :class:`Attempt` records of the k below ``k_first`` that no solve needed."""
     return [
@@ -216,6 +240,7 @@ def _solve_k(
     path: tuple[FloatArray, FloatArray] | None = None,
     solve_fn: SolveFn | None = None,
     helper: bool = False,
+    retry: bool = True,
 ) -> tuple[Solution | None, list[Solution]]:
     """Solve one k from the initial guesses in turn; stop at the first success.
 
@@ -231,7 +256,8 @@ def _solve_k(
     replaces the SQP solver (the baselines run this same search with their own
     solvers; the trust-region retries are the SQP's own and are left out then).
     ``helper=True`` computes the next starts ahead on a second thread
-    (:class:`Starts`; the result is the same).
+    (:class:`Starts`; the result is the same). ``retry=False`` leaves the trust-region
+    retries out (a k at the edge of the outer bound, :data:`_RETRY_MARGIN`).
 
     Returns:
         ``(the successful solution or None, every solution tried)``.
@@ -272,7 +298,7 @@ def _solve_k(
         if prob.k >= 3:
             guesses += [("stride", False), ("stride", True)]
     tight = [("line", False), ("turn", False)] + ([("stride", False)] if prob.k >= 3 else [])
-    retries = ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight))
+    retries = ((_TRUST, _ROUGH), (_TRUST_TIGHT, tight)) if retry else ()
     order: list[StartKey] = [(None, s, b) for s, b in guesses]
     order += [(radius, s, b) for radius, shapes in retries for s, b in shapes]
     starts = Starts(order, run, helper=helper)
@@ -476,6 +502,7 @@ def plan(
         k_min_eq5=k_eq5,
         t0=t0,
         threads=n_threads,
+        edge=functools.partial(_at_edge, reach_bound(rob), q0, g_branch, stance) if meth == "sqp" else None,
     )
 
 
@@ -527,6 +554,7 @@ def k_search(
     solve_fn: SolveFn | None = None,
     label: str | None = None,
     threads: int = 1,
+    edge: Callable[[int], bool] | None = None,
 ) -> Plan:
     """The k search of Sec. II-B: the first k from ``k_first`` up whose plan passes its check.
 
@@ -549,6 +577,9 @@ def k_search(
         label: the plan's ``method`` field; None = ``method``.
         threads: 2 = a helper thread computes starts ahead (the default SQP without
             ``record`` only; the same plan), 1 = none.
+        edge: ``edge(k)``: k lies at the edge of the outer bound of the k-step reachable
+            region, where the near-miss retries are left out (:data:`_RETRY_MARGIN`);
+            None = never.
 
     Raises:
         InfeasibleError: no plan within ``k_hi`` SoW.
@@ -566,7 +597,10 @@ def k_search(
     helper = helper and sqp_solver.compiled_loop()
     for k in range(k_first, k_hi + 1):
         prob = make_problem(k)
-        sol, tried = _solve_k(prob, method, record=record, path=path, solve_fn=solve_fn, helper=helper)
+        retry = edge is None or not edge(k)
+        sol, tried = _solve_k(
+            prob, method, record=record, path=path, solve_fn=solve_fn, helper=helper, retry=retry
+        )
         iterations += sum(s.iterations for s in tried)
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
