@@ -36,7 +36,7 @@ from typing import Any  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from run import START, machine, make_goals  # noqa: E402
+from run import START, cpu_ticks, machine, make_goals  # noqa: E402
 
 import pivotgait  # noqa: E402
 
@@ -86,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     goals = [g["goal"] for g in make_goals(args.goals)[3:]]
     load0 = os.getloadavg()[0]
     times: dict[int, list[float]] = {1: [], 2: [], 3: []}  # 3: workers=1 with threads=2
+    ticks: dict[int, list[int]] = {1: [0, 0], 2: [0, 0], 3: [0, 0]}  # [busy, steal] clock ticks
     busy: dict[int, list[float]] = {1: [], 2: [], 3: []}  # sum of the plans' own time_ms [s]
     controls: list[float] = []
     same = True
@@ -93,12 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     for r in range(args.repeats):
         controls.append(control())
         for w in (1, 2, 3):
+            c0 = cpu_ticks()
             t0 = time.perf_counter()
             if w == 3:
                 out = pivotgait.plan_many(goals, workers=1, start=START, threads=2)
             else:
                 out = pivotgait.plan_many(goals, workers=w, start=START, threads=1)
             times[w].append(time.perf_counter() - t0)
+            c1 = cpu_ticks()
+            ticks[w] = [ticks[w][0] + c1[0] - c0[0], ticks[w][1] + c1[1] - c0[1]]
             busy[w].append(sum(o.time_ms for o in out if isinstance(o, pivotgait.Plan)) / 1e3)
             lines = [
                 json.dumps({k: v for k, v in o.to_dict().items() if k != "time_ms"})
@@ -150,6 +154,16 @@ def main(argv: list[str] | None = None) -> int:
                 if slow > 1.05
                 else "."
             ),
+            "CPU time stolen by the hypervisor (`/proc/stat` steal / (busy + steal)) during the runs: "
+            + ", ".join(
+                f"{label} {100 * st / max(1, b + st):.0f} %"
+                for label, (b, st) in (
+                    ("workers=1", ticks[1]),
+                    ("workers=2", ticks[2]),
+                    ("workers=1 threads=2", ticks[3]),
+                )
+            )
+            + ".",
             f"Plans with 2 workers identical to 1 worker (JSON without time_ms): {'yes' if same else 'NO'}.",
             "",
         ]
