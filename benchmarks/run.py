@@ -644,7 +644,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
         out = []
         for recs in (R["pivotgait"][3:], one[3:]):
             ms = [r.get("ms_first", r["ms"]) for r in recs if r is not None and math.isfinite(r["ms"])]
-            out.append(_f(_pct(ms, 50 if key == "median_ms" else 95)))
+            out.append(_f(_pct(ms, 50 if key == "median_ms" else 95), ".2f"))
         return f"; the first run of each goal alone: {out[0]} ms (threads=1: {out[1]})"
 
     fx = summarise(R["fixed-ipopt"][3:], R["fixed-pivotgait"][3:], R["fixed-ipopt"][3:]) if rand else None
@@ -717,7 +717,7 @@ def write_results(data: dict[str, Any], out: Path) -> str:
     ]
     if pg and ks and fx and fq:
         L += [
-            f"| full plan median <= 5 ms | {_f(pg['median_ms'])} ms{single('median_ms', src=p1)}"
+            f"| full plan median <= 5 ms | {_f(pg['median_ms'], '.2f')} ms{single('median_ms', '.2f', p1)}"
             f"{first_runs('median_ms')} | {yes(pg['median_ms'] <= 5)} |",
             f"| full plan p95 <= 25 ms | {_f(pg['p95_ms'])} ms{single('p95_ms', src=p1)}"
             f"{first_runs('p95_ms')} | {yes(pg['p95_ms'] <= 25)} |",
