@@ -89,16 +89,21 @@ DQP_CLONES static void dqp_rows_times_x(const Dqp *q) {
 /* For row p (side sgn): g = N_W n, w = R^-T g, r = R^-1 w (= G^-1 N_W n) and, when asked, z =
  * n - N_W' r (the part of n outside span(N_W)): its y part in q->z, |z|^2 (slacks included)
  * returned (else 0). */
-DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
+/* g = N_W a (side sgn) and w = R^-T g: one vectorised dot a row (four rows at a time in one pass
+ * over a came out slower: the compiler vectorises across the four sums, with shuffles) */
+DQP_CLONES static void dqp_gw(Dqp *q, const double *a, int sgn) {
     const int nw = q->nw, n = q->n, cap = q->cap;
-    const double *a = q->A + (size_t)p * n;
-    /* g = N_W a, one vectorised dot a row (four rows at a time in one pass over a came out
-     * slower: the compiler vectorises across the four sums, with shuffles) */
     for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
     for (int j = 0; j < nw; j++) {
         const double *Rj = q->R + (size_t)j * cap;
         q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
     }
+}
+
+DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
+    const int nw = q->nw, n = q->n, cap = q->cap;
+    const double *a = q->A + (size_t)p * n;
+    dqp_gw(q, a, sgn);
     double *t = q->r;
     for (int j = 0; j < nw; j++) t[j] = q->w[j];
     for (int j = nw - 1; j >= 0; j--) { /* back substitution by columns */
@@ -132,14 +137,10 @@ DQP_CLONES static double dqp_project(Dqp *q, int p, int sgn, int want_z) {
  * Gram factor, |n|^2 (+ rho for a soft row) - |w|^2 (= |z|^2 of dqp_project, slacks included):
  * all that appending p needs, without r and z (the warm start appends a row at a time) */
 DQP_CLONES static double dqp_pivot(Dqp *q, int p, int sgn) {
-    const int nw = q->nw, n = q->n, cap = q->cap;
+    const int n = q->n;
     const double *a = q->A + (size_t)p * n;
-    for (int j = 0; j < nw; j++) q->g[j] = (double)(sgn * q->sg[j]) * dqp_dot(q->A + (size_t)q->W[j] * n, a, n);
-    for (int j = 0; j < nw; j++) {
-        const double *Rj = q->R + (size_t)j * cap;
-        q->w[j] = (q->g[j] - dqp_dot(Rj, q->w, j)) / Rj[j];
-    }
-    return dqp_dot(a, a, n) + (q->soft[p] ? q->rho : 0.0) - dqp_dot(q->w, q->w, nw);
+    dqp_gw(q, a, sgn);
+    return dqp_dot(a, a, n) + (q->soft[p] ? q->rho : 0.0) - dqp_dot(q->w, q->w, q->nw);
 }
 
 /* W += row p (side sgn), with w from dqp_project and zz = |z|^2 its new pivot squared */
