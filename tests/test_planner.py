@@ -177,5 +177,7 @@ def test_a_k_at_the_outer_bounds_edge_gets_no_retries(goal, monkeypatch):
     fast = pivotgait.plan(goal, threads=1)
     assert not edge & set(trust_at)
     assert fast.sow == full.sow
+    said = {a.sow for a in fast.attempts if "at the outer bound's edge" in a.detail}
+    assert said and said <= edge  # the attempts say which k went without retries
     assert not independent_check(fast.to_dict(), HRP2)
     assert not planner._at_edge(reach_bound(HRP2), start, g, "parallel", planner._RETRY_MIN_K - 1)

@@ -8,8 +8,10 @@
    width of the relative-yaw range per swing), raised by the outer bound of the
    k-step reachable region (:func:`certified_lower_bound`, :mod:`pivotgait.outer`).
 3. For each k: build a :class:`~pivotgait.problem.Problem`, solve it from rough
-   initial guesses, and accept the first plan that passes its own check. A k
-   whose plans are impractical (Sec. III-B/C) is followed by k + 1, up to ``k_max``.
+   initial guesses (and, after a near miss, again with a trust region, except where
+   the goal lies at the outer bound's edge), and accept the first plan that passes
+   its own check. A k whose plans are impractical (Sec. III-B/C) is followed by k + 1,
+   up to ``k_max``.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .footsteps import wrap_angle
 from .guess import initial_guess, stance_path
 from .helper import StartKey, Starts, check_threads, default_threads
 from .model import inputs_from_chain, rollout
-from .outer import reach_bound
+from .outer import ReachBound, reach_bound
 from .plan import GOAL_TOL, Plan, plan_energy
 from .problem import FinalStance, Objective, Problem, Solution, Turn
 from .robot import Robot, get_robot
@@ -204,7 +206,9 @@ _RETRY_MIN_K = 4
 solved in the 800 goals had 2 and 3 SoW."""
 
 
-def _at_edge(bound: Any, start: FloatArray, goal_branch: FloatArray, final_stance: str, k: int) -> bool:
+def _at_edge(
+    bound: ReachBound, start: FloatArray, goal_branch: FloatArray, final_stance: str, k: int
+) -> bool:
     """Whether k lies at the outer bound's edge for this goal (:data:`_RETRY_MARGIN`)."""
     if k < _RETRY_MIN_K:
         return False
@@ -605,12 +609,15 @@ def k_search(
         err_k = min(s.goal_error for s in tried)
         best_err = min(best_err, err_k)
         closest = min(tried, key=lambda s: s.goal_error)
-        # the warm start of k + 1 from the closest try (made only when k + 1 comes)
+        # the warm start of k + 1 from the closest try, made only when k + 1 comes
         path = None
+        next_path = functools.partial(stance_path, prob, closest.z) if closest.goal_error < 0.3 else None
         if sol is None:
-            path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
+            path = next_path() if next_path else None
             worst = tried[-1]
-            attempts.append(Attempt(k, "infeasible", err_k, f"{worst.status} after {len(tried)} start(s)"))
+            detail = f"{worst.status} after {len(tried)} start(s)"
+            detail += "" if retry else "; no retries: at the outer bound's edge"
+            attempts.append(Attempt(k, "infeasible", err_k, detail))
             near_miss = (prob, err_k) if method != "paper" and err_k < _DOWN_GATE else None
             continue
         if near_miss is not None and near_miss[0].k == k - 1:
@@ -634,7 +641,7 @@ def k_search(
         problems = result.check()
         if problems:
             attempts.append(Attempt(k, "limit", err_k, "; ".join(str(v) for v in problems[:3])))
-            path = stance_path(prob, closest.z) if closest.goal_error < 0.3 else None
+            path = next_path() if next_path else None
             continue
         attempts.append(Attempt(k, "ok", result.goal_error, sol.status))
         result.attempts = tuple(attempts)
