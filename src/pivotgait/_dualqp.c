@@ -7,8 +7,9 @@
  * - Rows are scaled to unit norm; the working set W is kept with the Cholesky factor R of its
  *   Gram matrix N_W N_W' (added by a column, removed by Givens rotations).
  * - Start: the equality rows, then the warm rows (DQP_ACTIVE, side by DQP_LOWER), skipping rows
- *   that depend on those already in; inequality rows with a negative multiplier are dropped one
- *   at a time (the most negative first) until the working set is dual feasible.
+ *   that depend on those already in, each by its new Cholesky pivot (dqp_pivot); then every
+ *   inequality row with a negative multiplier is dropped, in rounds, until the working set is
+ *   dual feasible (dropping only the most negative one a round was measured 1 % slower).
  * - Iteration: the most violated row p (scaled violation > primal_tol) enters, by partial steps
  *   that drop a blocking row when one of W's multipliers reaches zero; no blocking row and no
  *   primal progress (p depends on W) proves the QP infeasible.

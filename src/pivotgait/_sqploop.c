@@ -131,8 +131,6 @@ static int sq_polish(const SqpProblem *P, double *z, double clr, double clearanc
     return 0;
 }
 
-/* sqp.solve's loop (trust and record as there, the history left to Python). Returns a status
- * code; z (in/out, n), *iters_out, out2 = (goal error, objective). */
 /* The QP's linear rows: A_lin's rows, a row and the next one that is its exact negative (the two
  * sides of one limit, lo <= a'z <= hi, as Problem builds them) merged into one two-sided row.
  * Row r is A_lin's row iu[r]; il[r] is its negative's index, or -1 (one-sided). Returns the
@@ -164,6 +162,8 @@ static void sq_merged_slack(const SqpProblem *P, const int *iu, const int *il, i
     }
 }
 
+/* sqp.solve's loop (trust and record as there, the history left to Python). Returns a status
+ * code; z (in/out, n), *iters_out, out2 = (goal error, objective). */
 static int sqp_loop(const SqpProblem *P, const double *opt, const double *tscale, double *z, int *iters_out,
                     double *out2) {
     const int n = P->n, n2 = P->n2, n_lin = P->n_lin, rows0 = P->rows, arows0 = rows0 - n;
