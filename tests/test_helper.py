@@ -9,13 +9,13 @@ import pivotgait
 from conftest import TARGETS, independent_check
 from pivotgait.robot import HRP2
 
-# goals of the benchmark's seed-0 set whose k search fails at one k or more first (r001,
-# r005, r062, r185), so that the helper computes starts ahead and some of them in vain
+# goals of the benchmark's seed-0 set whose k search fails at one k first, past both outer
+# bounds (r000, r005, r006, r020), so that the helper computes starts ahead and some in vain
 _HELPER_GOALS = [
-    (-2.7541588563828316, -2.9008341868288254, 2.7514389445205287),
+    (0.8217701239287258, -1.3812797174167781, -1.8713330559425263),
     (1.8951213247291925, -2.9835689989791114, 3.0834400032292324),
-    (-1.4468124409744065, -1.5499457154339302, -1.8961143354892442),
-    (-0.2874672700373493, -0.63204121757424, 1.857110815419598),
+    (2.1444256595254156, -2.798486548167214, -1.4784641120175335),
+    (0.4291789843785656, -1.0687836535443471, 0.17770381181728556),
 ]
 
 

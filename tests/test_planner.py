@@ -141,7 +141,9 @@ def test_k_search_runs_any_solver():
     assert [f.to_dict() for f in theirs.footsteps] == [f.to_dict() for f in ours.footsteps]
 
 
-@pytest.mark.parametrize("goal", [(-0.983, -2.098, 1.637), (-1.208, 1.032, 1.219)])
+# goals of seeds 1 and 2 with a k at the edge of the outer bound that the coupled bound
+# (pivotgait.coupled) does not exclude
+@pytest.mark.parametrize("goal", [(-1.129, -0.46, 0.919), (0.268, -1.138, -2.046)])
 def test_a_k_at_the_outer_bounds_edge_gets_no_retries(goal, monkeypatch):
     """A k of 4 SoW or more whose goal lies within planner._RETRY_MARGIN of the outer bound's edge
     is proved with the rough guesses alone: no trust-region retry runs there (with the rule off,

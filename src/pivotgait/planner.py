@@ -5,8 +5,9 @@
 2. Step counts: Eq. 5's ``k_min`` is reported; the search starts at a rigorous
    lower bound instead, so that no smaller plan is skipped: :func:`k_bounds` (the
    left foot moves at most one chord per swing, and each foot turns by at most the
-   width of the relative-yaw range per swing), raised by the outer bound of the
-   k-step reachable region (:func:`certified_lower_bound`, :mod:`pivotgait.outer`).
+   width of the relative-yaw range per swing), raised by the outer bounds of the
+   k-step reachable region (:func:`certified_lower_bound`, :mod:`pivotgait.outer` and,
+   with the pivot bounds and the sole clearance, :mod:`pivotgait.coupled`).
 3. For each k: build a :class:`~pivotgait.problem.Problem`, solve it from rough
    initial guesses (and, after a near miss, again with a trust region, except where
    the goal lies at the outer bound's edge), and accept the first plan that passes
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .coupled import CoupledBound, coupled_bound
 from .errors import Attempt, InfeasibleError, InputError
 from .footsteps import wrap_angle
 from .guess import initial_guess, stance_path
@@ -170,8 +172,9 @@ def certified_lower_bound(
     k_lb: int,
     k_cap: int,
 ) -> int:
-    """The first k from ``k_lb`` that the outer bound of the k-step reachable region does not
-    exclude (:mod:`pivotgait.outer`), at most ``k_cap + 1``.
+    """The first k from ``k_lb`` that no outer bound of the k-step reachable region excludes,
+    at most ``k_cap + 1``: :mod:`pivotgait.outer`, and :mod:`pivotgait.coupled` (pivots and sole
+    clearance coupled in) where a stored table holds for the robot.
 
     Args:
         start: initial state with parallel feet [m, m, rad, m, m].
@@ -181,11 +184,15 @@ def certified_lower_bound(
         k_lb: the bound of :func:`k_bounds` (distance and heading apart).
         k_cap: the largest k to test.
     """
-    bound = reach_bound(robot)
+    bounds: list[ReachBound | CoupledBound] = [reach_bound(robot)]
+    tight = coupled_bound(robot)
+    if tight is not None:
+        bounds.append(tight)
     k = k_lb
     tol = CERTIFICATE_TOL
-    while k <= k_cap and bound.excludes(
-        k, start=start, goal=goal_branch, final_stance=final_stance, tol_m=tol, tol_rad=tol
+    while k <= k_cap and any(
+        b.excludes(k, start=start, goal=goal_branch, final_stance=final_stance, tol_m=tol, tol_rad=tol)
+        for b in bounds
     ):
         k += 1
     return k

@@ -1,0 +1,158 @@
+"""The coupled outer bound (pivotgait.coupled): sound, stored as built, and tighter."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pivotgait
+from pivotgait import coupled
+from pivotgait.footsteps import Footstep
+from pivotgait.limits import sole_distance
+from pivotgait.outer import reach_bound
+from pivotgait.planner import CERTIFICATE_TOL, heading_branch
+from pivotgait.reach import sample_plans
+from pivotgait.robot import HRP2, get_robot
+
+START = np.array([0.0, 0.0, 0.0, 0.19, 0.19])
+KW = {"start": START, "tol_m": CERTIFICATE_TOL, "tol_rad": CERTIFICATE_TOL}
+
+
+def _gap(d: float, alpha: float, beta: float, robot=HRP2) -> float:
+    """Exact gap of a support sole at the origin (toe +y) and a swing sole at distance d along
+    alpha from the lateral axis, turned by beta (limits.sole_distance, the planner's own)."""
+    support = Footstep("right", 0.0, 0.0, math.pi / 2)
+    swing = Footstep("left", d * math.cos(alpha), d * math.sin(alpha), math.pi / 2 + beta)
+    return sole_distance(support, swing, robot=robot)
+
+
+@pytest.mark.parametrize("robot", [HRP2, get_robot("talos")])
+def test_clearance_min_length_is_a_lower_bound_and_nearly_tight(robot):
+    """Below the returned length no (alpha, beta) of the intervals leaves the clearance; just
+    above it, some pair of the intervals does (within 4 mm: the Lipschitz margins)."""
+    rng = np.random.default_rng(1)
+    lo, hi = robot.yaw_rel_min_rad, robot.yaw_rel_max_rad
+    for _ in range(6):
+        a0 = rng.uniform(-robot.sector_half_angle_rad, robot.sector_half_angle_rad - 0.04)
+        a1 = a0 + rng.uniform(0.0, 0.04)
+        L = coupled.clearance_min_length(
+            robot, alpha_lo_rad=a0, alpha_hi_rad=a1, beta_lo_rad=lo, beta_hi_rad=hi
+        )
+        alphas = rng.uniform(a0, a1, 60)
+        betas = rng.uniform(lo, hi, 60)
+        for al, be in zip(alphas, betas, strict=True):
+            assert _gap(L, al, be, robot) < robot.clearance_m
+        # tight: the smallest distance that clears, over a fine grid of the intervals
+        need = min(
+            _first_clear(al, be, robot) for al in np.linspace(a0, a1, 3) for be in np.linspace(lo, hi, 25)
+        )
+        assert L <= need and need - L < 4e-3
+
+
+def _first_clear(alpha: float, beta: float, robot) -> float:
+    """Smallest d >= 0 with gap >= clearance (bisection; the gap grows with d beyond contact)."""
+    a, b = 0.0, 1.0
+    for _ in range(24):
+        m = 0.5 * (a + b)
+        a, b = (m, b) if _gap(m, alpha, beta, robot) < robot.clearance_m else (a, m)
+    return b
+
+
+@pytest.mark.parametrize("name", ["hrp2", "talos"])
+def test_the_stored_table_is_the_build(name):
+    """The shipped table equals a fresh build on its first SoW (up to its 1 mm rounding, always
+    up), and holds for the profile's current limits."""
+    robot = get_robot(name)
+    stored = coupled.coupled_bound(robot)
+    assert stored is not None and stored.k_max == coupled.K_MAX
+    fresh = coupled.build(robot, k_max=3)
+    new, old = fresh.levels, stored.levels[:3]
+    assert np.array_equal(np.isfinite(new), np.isfinite(old))
+    fin = np.isfinite(new)
+    diff = old[fin] - new[fin]
+    assert diff.min() >= 0.0 and diff.max() <= 1e-3 + 1e-9
+
+
+def test_a_changed_profile_gets_no_stored_table():
+    other = dataclasses.replace(HRP2, name="hrp2-long", l_max_m=0.30)
+    assert coupled.coupled_bound(other) is None
+    # the planner then falls back to the outer bound alone, and still plans
+    p = pivotgait.plan((1.0, 0.5, 0.3), robot=other, threads=1)
+    assert p.check() == []
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])
+def test_no_sampled_plan_is_excluded(k):
+    """The final left feet of valid plans of k SoW (reach.sample_plans, pushed to the far
+    boundary) all lie inside the bound (with the plans' tolerance, see the module docstring).
+    Not a vacuous bound: moved 0.25 k m farther out along their own direction, the farthest fall
+    outside (as for the outer bound; these are inner samples)."""
+    cb = coupled.coupled_bound(HRP2)
+    assert cb is not None
+    feet, th = sample_plans(k, chains=200, pushed=150, sweeps=6, seed=10 + k)
+    for f, t in zip(feet, th, strict=True):
+        assert not cb.excludes(k, goal=np.array([f[0], f[1], t]), final_stance="parallel", **KW)
+    f1 = START[:2] + START[3] * np.array([1.0, 0.0])
+    d = feet - f1
+    far = np.argsort(-np.hypot(d[:, 0], d[:, 1]))[:20]
+    moved = [
+        cb.excludes(
+            k,
+            goal=np.array([*(feet[i] + 0.25 * k * d[i] / np.hypot(*d[i])), th[i]]),
+            final_stance="parallel",
+            **KW,
+        )
+        for i in far
+    ]
+    assert all(moved)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(-3, 3),
+    y=st.floats(-3, 3),
+    th=st.floats(-math.pi, math.pi),
+    stance=st.sampled_from(["parallel", "free"]),
+)
+def test_the_planners_own_plans_are_never_excluded(x, y, th, stance):
+    """Whatever k the planner finds, the coupled bound allows it (the plan is the proof)."""
+    cb = coupled.coupled_bound(HRP2)
+    assert cb is not None
+    p = pivotgait.plan((x, y, th), final_stance=stance, threads=1)
+    g = np.array([x, y, heading_branch(0.0, th, None)])
+    assert not cb.excludes(p.sow, goal=g, final_stance=stance, **KW)
+
+
+def test_it_proves_what_the_outer_bound_cannot():
+    """Benchmark goal r022 (2.4 m ahead and to the side, turned by 100 degrees): the outer bound
+    allows 6 SoW, the coupled one proves 6 impossible, and the planner's plan has 7. Before the
+    coupled bound the planner spent its failed starts on k = 6 (and IPOPT from 5 guesses found
+    no plan there either: benchmarks/RESULTS.md, fewest steps)."""
+    goal = (-0.6502859968310326, 2.341646112028754, 1.7438611612675619)
+    g = np.array([goal[0], goal[1], heading_branch(0.0, goal[2], None)])
+    cb = coupled.coupled_bound(HRP2)
+    assert cb is not None
+    ob = reach_bound(HRP2)
+    assert not ob.excludes(6, goal=g, final_stance="parallel", **KW)
+    assert cb.excludes(6, goal=g, final_stance="parallel", **KW)
+    p = pivotgait.plan(goal, threads=1)
+    assert p.sow == 7
+    assert [a.outcome for a in p.attempts] == ["certificate"] * 6 + ["ok"]
+    assert "outer bound" in p.attempts[5].detail
+
+
+def test_beyond_the_table_it_excludes_nothing_and_bad_k_is_named():
+    cb = coupled.coupled_bound(HRP2)
+    assert cb is not None
+    far = np.array([50.0, 0.0, 0.0])
+    assert not cb.excludes(cb.k_max + 1, goal=far, final_stance="parallel", **KW)
+    assert cb.excludes(cb.k_max, goal=far, final_stance="parallel", **KW)
+    with pytest.raises(ValueError, match=r"valid: 1 \.\. 32"):
+        cb.support(0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="valid: an integer >= 1"):
+        coupled.build(HRP2, k_max=0)
