@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 import pivotgait
@@ -92,6 +93,27 @@ def test_worker_crash_is_reported_and_the_batch_goes_on() -> None:
     for i in (0, 2, 4, 5):
         assert isinstance(got[i], pivotgait.Plan), got[i]
         assert _same(got[i], pivotgait.plan(goals[i]))
+
+
+@pytest.mark.parametrize("kill_at", [(13,), (13, 14), (0, 1, 2, 3, 4, 5, 6, 7, 8)])
+def test_a_crash_among_results_sent_together_is_found(kill_at: tuple[int, ...]) -> None:
+    """Workers send up to _CHUNK results in one message, so a worker that dies may take planned
+    goals with it: exactly the goals that kill their worker get a crash, all others their plan
+    (the suspects are planned again, one at a time), however many crashers lie side by side."""
+    from pivotgait import batch
+
+    rng = np.random.default_rng(7)
+    goals = [(float(x), float(y), 0.0) for x, y in rng.uniform(-0.6, 0.6, (30, 2))]
+    for i in kill_at:
+        goals[i] = (crashy.KILL_X, 0.01 * i, 0.0)
+    assert batch._CHUNK > 1 and batch._PREFETCH > batch._CHUNK  # results do travel together
+    got = plan_many(goals, workers=2, plan_fn=crashy.plan_or_die)
+    for i, out in enumerate(got):
+        if i in kill_at:
+            assert isinstance(out, WorkerCrashError) and "SIGKILL" in str(out)
+        else:
+            assert isinstance(out, pivotgait.Plan), (i, out)
+            assert _same(out, pivotgait.plan(goals[i]))
 
 
 def test_dask_backend_equals_local(sequential: list[Any]) -> None:
