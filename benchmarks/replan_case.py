@@ -9,7 +9,9 @@ offset of at most 0.3 m (uniform in the disc) and 30 degrees (uniform), and call
 :func:`pivotgait.replan` from the stance reached (``stance_index=1`` of the
 current plan), which becomes the current plan. Every replanned plan must pass the
 independent checker from the stance's feet (positions and yaws) to the new goal.
-Prints the replanning times (median, p95) and writes ``benchmarks/REPLAN.md``.
+Each replan is timed ``--repeats`` times (default 3; the same plan each time, its time the
+median), as ``benchmarks/run.py`` times its plans; the figures of the first runs alone are
+reported too. Prints the replanning times (median, p95) and writes ``benchmarks/REPLAN.md``.
 """
 
 from __future__ import annotations
@@ -46,11 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--goals", type=int, default=20, help="random goals besides target A")
     ap.add_argument("--steps", type=int, default=3, help="replans per goal (one per SoW walked)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each replan (its time: their median)")
     ap.add_argument("--out", type=Path, default=HERE / "REPLAN.md")
     a = ap.parse_args(argv)
     goals = [g for g in make_goals(a.goals) if g["name"] not in ("B", "C")]
     pivotgait.plan((0.3, 0.2, 0.0))  # warm-up
     times: list[float] = []
+    first: list[float] = []
     n_ok = n_fail = 0
     failures: list[str] = []
     for i, g in enumerate(goals):
@@ -67,15 +71,21 @@ def main(argv: list[str] | None = None) -> int:
             phi = rng.uniform(-math.pi, math.pi)
             goal = goal + np.array([r * math.cos(phi), r * math.sin(phi), rng.uniform(-1, 1) * MOVE_RAD])
             stance = cur.footsteps[2:4]
-            t0 = time.perf_counter()
-            try:
-                new = replan(cur, 1, tuple(goal))
-            except pivotgait.PivotgaitError as e:
-                times.append((time.perf_counter() - t0) * 1e3)
+            runs: list[float] = []
+            err: pivotgait.PivotgaitError | None = None
+            for _ in range(max(1, a.repeats)):
+                t0 = time.perf_counter()
+                try:
+                    new = replan(cur, 1, tuple(goal))
+                except pivotgait.PivotgaitError as e:
+                    err = e
+                runs.append((time.perf_counter() - t0) * 1e3)
+            times.append(float(np.median(runs)))
+            first.append(runs[0])
+            if err is not None:
                 n_fail += 1
-                failures.append(f"{g['name']} step {step + 1}: {type(e).__name__}: {e}"[:160])
+                failures.append(f"{g['name']} step {step + 1}: {type(err).__name__}: {err}"[:160])
                 break
-            times.append((time.perf_counter() - t0) * 1e3)
             problems = check(
                 new.footsteps,
                 start=[float(v) for v in new.start],
@@ -97,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         [
             "# Replanning case",
             "",
-            f"Command: `python benchmarks/replan_case.py --goals {a.goals} --steps {a.steps}`; "
+            f"Command: `python benchmarks/replan_case.py --goals {a.goals} --steps {a.steps} "
+            f"--repeats {a.repeats}`; "
             f"{dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}; pivotgait "
             f"{pivotgait.__version__}; load average {os.getloadavg()[0]:.2f}.",
             "",
@@ -105,6 +116,10 @@ def main(argv: list[str] | None = None) -> int:
             f"goal moves by up to {MOVE_M} m and {math.degrees(MOVE_RAD):.0f} deg and",
             "`pivotgait.replan` plans from the stance reached. Valid = passes",
             "`benchmarks/checker.py` from the stance's feet.",
+            "",
+            f"Each replan's time is the median of {max(1, a.repeats)} runs of it; over the first runs",
+            f"alone: median {np.median(first) if first else math.nan:.2f} ms, p95 "
+            f"{np.percentile(first, 95) if first else math.nan:.2f} ms.",
             "",
             "| replans | valid | median ms | p95 ms | max ms |",
             "|---|---|---|---|---|",
