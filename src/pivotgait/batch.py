@@ -251,6 +251,7 @@ class _Worker:
         child.close()
         self.queue: deque[int] = deque()
         self.solo: set[int] = set()  # queued goals sent to be planned alone
+        self.told = False  # told to stop
 
     def answered(self, pos: int) -> None:
         self.queue.remove(pos)
@@ -262,10 +263,15 @@ class _Worker:
         if solo:
             self.solo.add(pos)
 
-    def stop(self, *, force: bool) -> None:
-        if not force:
+    def tell_stop(self) -> None:
+        if not self.told:
             with contextlib.suppress(OSError):
                 self.conn.send(None)
+            self.told = True
+
+    def stop(self, *, force: bool) -> None:
+        if not force:
+            self.tell_stop()
             self.proc.join(timeout=5)
         if self.proc.is_alive():
             self.proc.terminate()
@@ -374,6 +380,9 @@ def _iter_local(
                     pool.append(_Worker(ctx, plan_fn, kwargs))
         ok_exit = True
     finally:
+        if ok_exit:  # all told to stop first: they finish their exits side by side
+            for w in pool:
+                w.tell_stop()
         for w in pool:
             w.stop(force=not ok_exit)
 
