@@ -16,7 +16,6 @@ from pivotgait.footsteps import Footstep
 from pivotgait.limits import sole_distance
 from pivotgait.outer import reach_bound
 from pivotgait.planner import CERTIFICATE_TOL, heading_branch
-from pivotgait.reach import sample_plans
 from pivotgait.robot import HRP2, get_robot
 
 START = np.array([0.0, 0.0, 0.0, 0.19, 0.19])
@@ -84,32 +83,6 @@ def test_a_changed_profile_gets_no_stored_table():
     # the planner then falls back to the outer bound alone, and still plans
     p = pivotgait.plan((1.0, 0.5, 0.3), robot=other, threads=1)
     assert p.check() == []
-
-
-@pytest.mark.parametrize("k", [1, 2, 3, 5])
-def test_no_sampled_plan_is_excluded(k):
-    """The final left feet of valid plans of k SoW (reach.sample_plans, pushed to the far
-    boundary) all lie inside the bound (with the plans' tolerance, see the module docstring).
-    Not a vacuous bound: moved 0.25 k m farther out along their own direction, the farthest fall
-    outside (as for the outer bound; these are inner samples)."""
-    cb = coupled.coupled_bound(HRP2)
-    assert cb is not None
-    feet, th = sample_plans(k, chains=200, pushed=150, sweeps=6, seed=10 + k)
-    for f, t in zip(feet, th, strict=True):
-        assert not cb.excludes(k, goal=np.array([f[0], f[1], t]), final_stance="parallel", **KW)
-    f1 = START[:2] + START[3] * np.array([1.0, 0.0])
-    d = feet - f1
-    far = np.argsort(-np.hypot(d[:, 0], d[:, 1]))[:20]
-    moved = [
-        cb.excludes(
-            k,
-            goal=np.array([*(feet[i] + 0.25 * k * d[i] / np.hypot(*d[i])), th[i]]),
-            final_stance="parallel",
-            **KW,
-        )
-        for i in far
-    ]
-    assert all(moved)
 
 
 @settings(max_examples=40, deadline=None)

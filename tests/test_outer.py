@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import pivotgait
+from pivotgait.coupled import coupled_bound
 from pivotgait.outer import ReachBound, cos_max, reach_bound, window_max
 from pivotgait.planner import CERTIFICATE_TOL, heading_branch, k_bounds
 from pivotgait.reach import sample_plans
@@ -35,32 +36,27 @@ def test_window_max_equals_the_naive_maximum(w):
     assert np.array_equal(window_max(P, w), want)
 
 
+@pytest.mark.parametrize("which", ["outer", "coupled"])
 @pytest.mark.parametrize("k", [1, 2, 3, 5])
-def test_no_sampled_plan_is_excluded(k):
+def test_no_sampled_plan_is_excluded(k, which):
     """The final left feet of valid plans of k SoW (reach.sample_plans: hit-and-run in the limits,
-    driven to the faces and corners) all lie inside the bound, with no tolerance at all. Not a
-    vacuous bound: the extreme ones moved 0.25 k m farther out along their own direction fall
-    outside (the bound is loose by up to 1 m at k = 5 against these inner samples: the clearance
-    and the pivot bounds are left out of the relaxation)."""
-    rb = ReachBound(HRP2)
+    driven to the faces and corners) all lie inside the bound: the outer bound with no tolerance
+    at all, the coupled one (pivotgait.coupled) with the plans' tolerance (its module docstring).
+    Not a vacuous bound: the extreme ones moved 0.25 k m farther out along their own direction fall
+    outside (the outer bound is loose by up to 1 m at k = 5 against these inner samples: the
+    clearance and the pivot bounds are left out of its relaxation)."""
+    bound = ReachBound(HRP2) if which == "outer" else coupled_bound(HRP2)
+    assert bound is not None
+    tol = 0.0 if which == "outer" else CERTIFICATE_TOL
+    kw = {"start": START, "final_stance": "parallel", "tol_m": tol, "tol_rad": tol}
     feet, th = sample_plans(k, chains=300, pushed=150, sweeps=6, seed=k)
-    inside = [
-        rb.excludes(k, start=START, goal=np.array([f[0], f[1], t]), final_stance="parallel", tol_m=0.0, tol_rad=0.0)
-        for f, t in zip(feet, th, strict=True)
-    ]
+    inside = [bound.excludes(k, goal=np.array([f[0], f[1], t]), **kw) for f, t in zip(feet, th, strict=True)]
     assert not any(inside)
     f1 = START[:2] + START[3] * np.array([math.cos(START[2]), math.sin(START[2])])
     d = feet - f1
     far = np.argsort(-np.hypot(d[:, 0], d[:, 1]))[:20]
     moved = [
-        rb.excludes(
-            k,
-            start=START,
-            goal=np.array([*(feet[i] + 0.25 * k * d[i] / np.hypot(*d[i])), th[i]]),
-            final_stance="parallel",
-            tol_m=0.0,
-            tol_rad=0.0,
-        )
+        bound.excludes(k, goal=np.array([*(feet[i] + 0.25 * k * d[i] / np.hypot(*d[i])), th[i]]), **kw)
         for i in far
     ]
     assert all(moved)

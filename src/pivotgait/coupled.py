@@ -37,9 +37,9 @@ Plans meet the limits within ``1e-6``; shrinking such a plan's angles about thet
 by less than ``4.5e-4 m`` up to :data:`K_MAX` SoW: inside the certificate's tolerance
 (:data:`pivotgait.planner.CERTIFICATE_TOL`, 1e-3, against the plans' own 5e-4).
 
-Checked (``tests/test_coupled.py``): :func:`clearance_min_length` against the exact sole
-distance; the stored tables against a fresh build; no plan of the planner nor sampled plan
-of :mod:`pivotgait.reach` is excluded.
+Checked (``tests/test_coupled.py``, ``tests/test_outer.py``): :func:`clearance_min_length`
+against the exact sole distance; the stored tables against a fresh build; no plan of the
+planner nor sampled plan of :mod:`pivotgait.reach` is excluded.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .outer import cos_max, window_max
+from .outer import cos_max, goal_projection, window_max
 from .robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -295,15 +295,8 @@ class CoupledBound:
         :meth:`pivotgait.outer.ReachBound.excludes`); False beyond :attr:`k_max`."""
         if k > self.k_max:
             return False
-        x0, y0, th0, l10, _ = (float(v) for v in start)
-        dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
-        dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
-        c, s = math.cos(th0), math.sin(th0)
-        ux, uy = c * dx + s * dy, -s * dx + c * dy
-        rel = float(goal[2]) - th0
-        spread = tol_rad + (self.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
-        sup = self.support(k, rel - spread, rel + spread)
-        return bool(np.any(ux * self._cos + uy * self._sin > sup + tol_m))
+        proj, sup = goal_projection(self, k, start, goal, final_stance, tol_rad)
+        return bool(np.any(proj > sup + tol_m))
 
     # -- storage ---------------------------------------------------------------------
     def save(self, path: str | Path) -> None:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import threading
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,7 +49,7 @@ from .robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ReachBound", "reach_bound"]
+__all__ = ["ReachBound", "goal_projection", "reach_bound"]
 
 N_DIRECTIONS = 96
 """Directions ``phi`` of the support function (every 3.75 degrees)."""
@@ -197,15 +198,32 @@ class ReachBound:
         self, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
     ) -> tuple[FloatArray, FloatArray]:
         """The goal's projection on each of the bound's directions, and the support there [m]."""
-        x0, y0, th0, l10, _ = (float(v) for v in start)
-        dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
-        dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
-        c, s = math.cos(th0), math.sin(th0)
-        ux, uy = c * dx + s * dy, -s * dx + c * dy  # in the frame of psi_1 = theta^0
-        rel = float(goal[2]) - th0
-        spread = tol_rad + (self.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
-        sup = self.support(k, rel - spread, rel + spread)
-        return ux * self._cos + uy * self._sin, sup
+        return goal_projection(self, k, start, goal, final_stance, tol_rad)
+
+
+class _Support(Protocol):
+    robot: Robot
+    _cos: FloatArray
+    _sin: FloatArray
+
+    def support(self, k: int, psi_lo: float, psi_hi: float) -> FloatArray: ...
+
+
+def goal_projection(
+    bound: _Support, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
+) -> tuple[FloatArray, FloatArray]:
+    """A bound's test: the goal's projection on each of its directions, in the frame of the
+    initial right foot ``F_1`` and heading theta^0, and its support there for the final yaws the
+    goal allows (within ``tol_rad``, or the landing sector with a free final stance) [m]."""
+    x0, y0, th0, l10, _ = (float(v) for v in start)
+    dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
+    dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
+    c, s = math.cos(th0), math.sin(th0)
+    ux, uy = c * dx + s * dy, -s * dx + c * dy  # in the frame of psi_1 = theta^0
+    rel = float(goal[2]) - th0
+    spread = tol_rad + (bound.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
+    sup = bound.support(k, rel - spread, rel + spread)
+    return ux * bound._cos + uy * bound._sin, sup
 
 
 _BOUNDS: dict[Robot, ReachBound] = {}
