@@ -67,7 +67,7 @@ CELLS_PER_DIRECTION = 16
 """Lattice cells per direction step: 384 a turn, 0.9375 degrees (half as many proved 33 of
 101 unsolved k on the benchmark's goals, these 66, twice as many 69)."""
 FORMAT = 1
-"""Version of the stored tables; a table of another version is rebuilt, not used."""
+"""Version of the stored tables; a table of another version is not used (rebuild it)."""
 
 _LIMIT_TOL = 1e-4
 """Clearance the length bound gives away [m]: the plans' own tolerance (1e-6) and more."""
