@@ -78,8 +78,9 @@ _PREFETCH = 8
 """Goals queued per local worker while many remain (near the end: one at a time)."""
 _CHUNK = 4
 """Results a local worker sends in one message at most (see :func:`_worker_main`). Against one
-a message, on 200 goals with 2 workers: the parent's CPU time 38 instead of 55 ms, the workers
-busy 94 instead of 91 % of the wall time."""
+a message (and 2 goals queued), on 200 goals with 2 workers: the parent's CPU time 27-38 instead
+of 53-58 ms, the workers busy 93-95 instead of 90-92 % of the wall time; the speed-up, both
+alternated in one process, 1.67x and 1.73x against 1.61x and 1.59x (8 a message: 1.57x, 1.56x)."""
 
 
 class WorkerCrashError(PivotgaitError):
@@ -190,9 +191,9 @@ def _worker_main(conn: Connection, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -
     msg: Any = _recv(conn)
     while msg is not None:
         pos, goal, start, solo = msg
-        if solo and done and not _send(conn, done):
-            return
-        if solo:
+        if solo and done:  # what came before goes first: a crash then points at this goal
+            if not _send(conn, done):
+                return
             done = []
         done.append((pos, _for_transport(_run_one(goal, start, plan_fn, kwargs, worker=True))))
         more = not solo and len(done) < _CHUNK and _waiting(conn)
