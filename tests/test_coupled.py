@@ -77,12 +77,29 @@ def test_the_stored_table_is_the_build(name):
     assert diff.min() >= 0.0 and diff.max() <= 1e-3 + 1e-9
 
 
-def test_a_changed_profile_gets_no_stored_table():
-    other = dataclasses.replace(HRP2, name="hrp2-long", l_max_m=0.30)
+def test_a_changed_profile_gets_no_stored_table_until_one_is_used(tmp_path):
+    other = dataclasses.replace(HRP2, name="hrp2-c11", clearance_m=0.011)  # 1 mm more clearance
     assert coupled.coupled_bound(other) is None
     # the planner then falls back to the outer bound alone, and still plans
-    p = pivotgait.plan((1.0, 0.5, 0.3), robot=other, threads=1)
+    goal = (-0.6502859968310326, 2.341646112028754, 1.7438611612675619)  # r022, as below
+    p = pivotgait.plan(goal, robot=other, threads=1)
     assert p.check() == []
+    # a table of its own, saved, loaded and used: the planner proves with it
+    table = coupled.build(other, k_max=p.sow)
+    table.save(tmp_path / "t.npz")
+    loaded = coupled.CoupledBound.load(tmp_path / "t.npz", other)
+    assert loaded is not None and coupled.CoupledBound.load(tmp_path / "t.npz", HRP2) is None
+    try:
+        coupled.use(loaded)
+        assert coupled.coupled_bound(other) is loaded
+        q = pivotgait.plan(goal, robot=other, threads=1)
+        assert q.sow == p.sow
+        n_cert = [sum(a.outcome == "certificate" for a in x.attempts) for x in (p, q)]
+        assert n_cert[1] > n_cert[0]  # r022's k = 6 is proved, not tried, with the table
+        g = np.array([goal[0], goal[1], heading_branch(0.0, goal[2], None)])
+        assert not loaded.excludes(q.sow, goal=g, final_stance="parallel", **KW)
+    finally:
+        coupled._CACHE.pop(coupled._shape_key(other), None)
 
 
 @settings(max_examples=40, deadline=None)

@@ -57,7 +57,7 @@ from .robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["K_MAX", "CoupledBound", "build", "clearance_min_length", "coupled_bound"]
+__all__ = ["K_MAX", "CoupledBound", "build", "clearance_min_length", "coupled_bound", "use"]
 
 K_MAX = 32
 """SoW up to which the stored tables reach; beyond, only :mod:`pivotgait.outer` is used."""
@@ -345,3 +345,11 @@ def coupled_bound(robot: Robot) -> CoupledBound | None:
                 break
         _CACHE[key] = found
         return found
+
+
+def use(table: CoupledBound) -> None:
+    """Make ``table`` the coupled bound of every robot with its limits, in this process (a robot
+    of your own: ``use(build(robot, k_max=20))`` once, or ``save`` it and ``use(CoupledBound.load(
+    path, robot))`` at start-up; the planner then proves with it as with the stored ones)."""
+    with _LOCK:
+        _CACHE[_shape_key(table.robot)] = table
