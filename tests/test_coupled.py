@@ -146,3 +146,14 @@ def test_beyond_the_table_it_excludes_nothing_and_bad_k_is_named():
         cb.support(0, 0.0, 0.0)
     with pytest.raises(ValueError, match="valid: an integer >= 1"):
         coupled.build(HRP2, k_max=0)
+
+
+def test_a_damaged_table_is_skipped_with_a_warning(tmp_path, monkeypatch):
+    """A stored table that cannot be read costs speed, never a plan."""
+    (tmp_path / "bound_hrp2.npz").write_bytes(b"not a zip file")
+    monkeypatch.setattr(coupled, "DATA", tmp_path)
+    monkeypatch.setattr(coupled, "_CACHE", {})
+    with pytest.warns(UserWarning, match="unreadable bound table"):
+        assert coupled.coupled_bound(HRP2) is None
+    p = pivotgait.plan((1.0, 1.0, 0.0), threads=1)
+    assert p.sow == 4 and p.check() == []

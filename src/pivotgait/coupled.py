@@ -46,6 +46,8 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
+import zipfile
 from dataclasses import astuple, dataclass
 from pathlib import Path
 
@@ -340,7 +342,12 @@ def coupled_bound(robot: Robot) -> CoupledBound | None:
             return _CACHE[key]
         found: CoupledBound | None = None
         for path in sorted(DATA.glob("bound_*.npz")):
-            found = CoupledBound.load(path, robot)
+            try:
+                found = CoupledBound.load(path, robot)
+            except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+                # a damaged table costs speed, never a plan: the first bound still proves
+                warnings.warn(f"pivotgait: skipping the unreadable bound table {path}: {exc}", stacklevel=2)
+                continue
             if found is not None:
                 break
         _CACHE[key] = found
