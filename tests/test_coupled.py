@@ -7,8 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 import pivotgait
 from pivotgait import coupled
@@ -100,22 +98,6 @@ def test_a_changed_profile_gets_no_stored_table_until_one_is_used(tmp_path):
         assert not loaded.excludes(q.sow, goal=g, final_stance="parallel", **KW)
     finally:
         coupled._CACHE.pop(coupled._shape_key(other), None)
-
-
-@settings(max_examples=40, deadline=None)
-@given(
-    x=st.floats(-3, 3),
-    y=st.floats(-3, 3),
-    th=st.floats(-math.pi, math.pi),
-    stance=st.sampled_from(["parallel", "free"]),
-)
-def test_the_planners_own_plans_are_never_excluded(x, y, th, stance):
-    """Whatever k the planner finds, the coupled bound allows it (the plan is the proof)."""
-    cb = coupled.coupled_bound(HRP2)
-    assert cb is not None
-    p = pivotgait.plan((x, y, th), final_stance=stance, threads=1)
-    g = np.array([x, y, heading_branch(0.0, th, None)])
-    assert not cb.excludes(p.sow, goal=g, final_stance=stance, **KW)
 
 
 def test_it_proves_what_the_outer_bound_cannot():

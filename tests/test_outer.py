@@ -62,7 +62,7 @@ def test_no_sampled_plan_is_excluded(k, which):
     assert all(moved)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     x=st.floats(-3, 3),
     y=st.floats(-3, 3),
@@ -70,12 +70,16 @@ def test_no_sampled_plan_is_excluded(k, which):
     stance=st.sampled_from(["parallel", "free"]),
 )
 def test_the_planners_own_plans_are_never_excluded(x, y, th, stance):
-    """Whatever k the planner finds for a goal, the bound must allow it (the plan is the proof)."""
+    """Whatever k the planner finds for a goal, neither bound may exclude it (the plan is the
+    proof): the outer bound, nor the coupled one (pivotgait.coupled)."""
     p = pivotgait.plan((x, y, th), final_stance=stance, threads=1)
     g = np.array([x, y, heading_branch(0.0, th, None)])
-    assert not reach_bound(HRP2).excludes(
-        p.sow, start=START, goal=g, final_stance=stance, tol_m=CERTIFICATE_TOL, tol_rad=CERTIFICATE_TOL
-    )
+    tight = coupled_bound(HRP2)
+    assert tight is not None
+    for bound in (reach_bound(HRP2), tight):
+        assert not bound.excludes(
+            p.sow, start=START, goal=g, final_stance=stance, tol_m=CERTIFICATE_TOL, tol_rad=CERTIFICATE_TOL
+        )
     kinds = [a.outcome for a in p.attempts]
     n_cert = kinds.count("certificate")
     assert kinds[:n_cert] == ["certificate"] * n_cert and n_cert < p.sow

@@ -37,9 +37,9 @@ Plans meet the limits within ``1e-6``; shrinking such a plan's angles about thet
 by less than ``4.5e-4 m`` up to :data:`K_MAX` SoW: inside the certificate's tolerance
 (:data:`pivotgait.planner.CERTIFICATE_TOL`, 1e-3, against the plans' own 5e-4).
 
-Checked (``tests/test_coupled.py``, ``tests/test_outer.py``): :func:`clearance_min_length`
-against the exact sole distance; the stored tables against a fresh build; no plan of the
-planner nor sampled plan of :mod:`pivotgait.reach` is excluded.
+Checked (``tests/test_coupled.py``; in ``tests/test_outer.py`` with the first bound):
+:func:`clearance_min_length` against the exact sole distance; the stored tables against a
+fresh build; no plan of the planner nor sampled plan of :mod:`pivotgait.reach` is excluded.
 """
 
 from __future__ import annotations
