@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .outer import cos_max, goal_projection, window_max
+from .outer import SupportBound, cos_max, window_max
 from .robot import Robot
 
 FloatArray = NDArray[np.float64]
@@ -261,7 +261,7 @@ def build(
     return CoupledBound(robot, lat, levels)
 
 
-class CoupledBound:
+class CoupledBound(SupportBound):
     """The support table of :func:`build`, per k: ``support(k, ...)``, ``excludes(k, ...)``."""
 
     def __init__(self, robot: Robot, lattice: _Lattice, levels: FloatArray) -> None:
@@ -283,22 +283,9 @@ class CoupledBound:
         cells = np.arange(i0, min(i1, i0 + per - 1) + 1) % per
         return np.asarray(self.levels[k - 1][cells].max(axis=0))
 
-    def excludes(
-        self,
-        k: int,
-        *,
-        start: FloatArray,
-        goal: FloatArray,
-        final_stance: str,
-        tol_m: float,
-        tol_rad: float,
-    ) -> bool:
-        """True when no plan of k SoW reaches ``goal`` (the arguments of
-        :meth:`pivotgait.outer.ReachBound.excludes`); False beyond :attr:`k_max`."""
-        if k > self.k_max:
-            return False
-        proj, sup = goal_projection(self, k, start, goal, final_stance, tol_rad)
-        return bool(np.any(proj > sup + tol_m))
+    def covers(self, k: int) -> bool:
+        """Whether the table reaches k SoW (beyond :attr:`k_max`, :meth:`excludes` says False)."""
+        return k <= self.k_max
 
     # -- storage ---------------------------------------------------------------------
     def save(self, path: str | Path) -> None:

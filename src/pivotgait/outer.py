@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import threading
-from typing import Protocol
+from abc import ABC, abstractmethod
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,7 +49,7 @@ from .robot import Robot
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ReachBound", "goal_projection", "reach_bound"]
+__all__ = ["ReachBound", "SupportBound", "reach_bound"]
 
 N_DIRECTIONS = 96
 """Directions ``phi`` of the support function (every 3.75 degrees)."""
@@ -76,7 +76,89 @@ def window_max(P: FloatArray, w: int) -> FloatArray:
     return np.maximum(S[:n_out], S[w - span : w - span + n_out])
 
 
-class ReachBound:
+class SupportBound(ABC):
+    """An upper bound of the support function of the final left foot, per direction ``phi``, in
+    the frame of the initial right foot ``F_1`` and heading theta^0; the test of a goal against it.
+
+    Subclasses set ``robot``, ``_cos`` and ``_sin`` (of their directions) and define
+    :meth:`support`; :meth:`covers` says for which k they hold a bound.
+    """
+
+    robot: Robot
+    _cos: FloatArray
+    _sin: FloatArray
+
+    @abstractmethod
+    def support(self, k: int, psi_lo: float, psi_hi: float) -> FloatArray:
+        """Upper bound of the support per direction for the final yaws in ``[psi_lo, psi_hi]`` [m]."""
+
+    def covers(self, k: int) -> bool:
+        """Whether the bound holds a table for k SoW (else :meth:`excludes` says False)."""
+        return True
+
+    def excludes(
+        self,
+        k: int,
+        *,
+        start: FloatArray,
+        goal: FloatArray,
+        final_stance: str,
+        tol_m: float,
+        tol_rad: float,
+    ) -> bool:
+        """True when no plan of k SoW from ``start`` (parallel feet) reaches ``goal``.
+
+        Args:
+            k: number of SoW.
+            start: ``(x, y, theta, l1, l2)`` [m, m, rad, m, m], the initial feet parallel.
+            goal: ``(x_d, y_d, theta_d)`` on the planner's heading branch [m, m, rad].
+            final_stance: ``"parallel"`` or ``"free"``.
+            tol_m: goal position tolerance a plan may leave [m].
+            tol_rad: goal heading tolerance [rad].
+        """
+        if not self.covers(k):
+            return False
+        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
+        return bool(np.any(proj > sup + tol_m))
+
+    def margin(
+        self,
+        k: int,
+        *,
+        start: FloatArray,
+        goal: FloatArray,
+        final_stance: str,
+        tol_m: float,
+        tol_rad: float,
+    ) -> float:
+        """How far the goal lies beyond the outer bound of k SoW [m] (the arguments of
+        :meth:`excludes`): > 0 where it excludes k; near 0 from below, the goal lies at the
+        bound's edge, where the real reachable region (smaller) seldom reaches.
+
+        The largest, over the bound's directions, of the goal's projection past the bound's
+        support, less ``tol_m``; ``inf`` when no final yaw in range is reachable.
+        """
+        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
+        return float(np.max(proj - sup)) - tol_m
+
+    def _projection(
+        self, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The goal's projection on each of the bound's directions, and the support there for the
+        final yaws the goal allows (within ``tol_rad``, or the landing sector with a free final
+        stance) [m]."""
+        x0, y0, th0, l10, _ = (float(v) for v in start)
+        dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
+        dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
+        c, s = math.cos(th0), math.sin(th0)
+        ux, uy = c * dx + s * dy, -s * dx + c * dy  # in the frame of psi_1 = theta^0
+        rel = float(goal[2]) - th0
+        spread = tol_rad + (self.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
+        sup = self.support(k, rel - spread, rel + spread)
+        return ux * self._cos + uy * self._sin, sup
+
+
+class ReachBound(SupportBound):
     """The dynamic programme of the module docstring for one robot, grown to any k on demand.
 
     The yaw cells wrap around: cell ``i`` stands for ``[i h - h/2, i h + h/2]`` plus any
@@ -150,80 +232,6 @@ class ReachBound:
             return np.full(self.phi.shape, -np.inf)
         cells = np.arange(i0, min(i1, i0 + self.period - 1) + 1) % self.period
         return np.asarray(H[cells].max(axis=0))
-
-    def excludes(
-        self,
-        k: int,
-        *,
-        start: FloatArray,
-        goal: FloatArray,
-        final_stance: str,
-        tol_m: float,
-        tol_rad: float,
-    ) -> bool:
-        """True when no plan of k SoW from ``start`` (parallel feet) reaches ``goal``.
-
-        Args:
-            k: number of SoW.
-            start: ``(x, y, theta, l1, l2)`` [m, m, rad, m, m], the initial feet parallel.
-            goal: ``(x_d, y_d, theta_d)`` on the planner's heading branch [m, m, rad].
-            final_stance: ``"parallel"`` or ``"free"``.
-            tol_m: goal position tolerance a plan may leave [m].
-            tol_rad: goal heading tolerance [rad].
-        """
-        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
-        return bool(np.any(proj > sup + tol_m))
-
-    def margin(
-        self,
-        k: int,
-        *,
-        start: FloatArray,
-        goal: FloatArray,
-        final_stance: str,
-        tol_m: float,
-        tol_rad: float,
-    ) -> float:
-        """How far the goal lies beyond the outer bound of k SoW [m] (the arguments of
-        :meth:`excludes`): > 0 where it excludes k; near 0 from below, the goal lies at the
-        bound's edge, where the real reachable region (smaller) seldom reaches.
-
-        The largest, over the bound's directions, of the goal's projection past the bound's
-        support, less ``tol_m``; ``inf`` when no final yaw in range is reachable.
-        """
-        proj, sup = self._projection(k, start, goal, final_stance, tol_rad)
-        return float(np.max(proj - sup)) - tol_m
-
-    def _projection(
-        self, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
-    ) -> tuple[FloatArray, FloatArray]:
-        """The goal's projection on each of the bound's directions, and the support there [m]."""
-        return goal_projection(self, k, start, goal, final_stance, tol_rad)
-
-
-class _Support(Protocol):
-    robot: Robot
-    _cos: FloatArray
-    _sin: FloatArray
-
-    def support(self, k: int, psi_lo: float, psi_hi: float) -> FloatArray: ...
-
-
-def goal_projection(
-    bound: _Support, k: int, start: FloatArray, goal: FloatArray, final_stance: str, tol_rad: float
-) -> tuple[FloatArray, FloatArray]:
-    """A bound's test: the goal's projection on each of its directions, in the frame of the
-    initial right foot ``F_1`` and heading theta^0, and its support there for the final yaws the
-    goal allows (within ``tol_rad``, or the landing sector with a free final stance) [m]."""
-    x0, y0, th0, l10, _ = (float(v) for v in start)
-    dx = float(goal[0]) - (x0 + l10 * math.cos(th0))
-    dy = float(goal[1]) - (y0 + l10 * math.sin(th0))
-    c, s = math.cos(th0), math.sin(th0)
-    ux, uy = c * dx + s * dy, -s * dx + c * dy  # in the frame of psi_1 = theta^0
-    rel = float(goal[2]) - th0
-    spread = tol_rad + (bound.robot.sector_half_angle_rad if final_stance == "free" else 0.0)
-    sup = bound.support(k, rel - spread, rel + spread)
-    return ux * bound._cos + uy * bound._sin, sup
 
 
 _BOUNDS: dict[Robot, ReachBound] = {}

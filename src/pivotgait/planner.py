@@ -26,13 +26,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .coupled import CoupledBound, coupled_bound
+from .coupled import coupled_bound
 from .errors import Attempt, InfeasibleError, InputError
 from .footsteps import wrap_angle
 from .guess import initial_guess, stance_path
 from .helper import StartKey, Starts, check_threads, default_threads
 from .model import inputs_from_chain, rollout
-from .outer import ReachBound, reach_bound
+from .outer import ReachBound, SupportBound, reach_bound
 from .plan import GOAL_TOL, Plan, plan_energy
 from .problem import FinalStance, Objective, Problem, Solution, Turn
 from .robot import Robot, get_robot
@@ -184,7 +184,7 @@ def certified_lower_bound(
         k_lb: the bound of :func:`k_bounds` (distance and heading apart).
         k_cap: the largest k to test.
     """
-    bounds: list[ReachBound | CoupledBound] = [reach_bound(robot)]
+    bounds: list[SupportBound] = [reach_bound(robot)]
     tight = coupled_bound(robot)
     if tight is not None:
         bounds.append(tight)
