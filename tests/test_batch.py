@@ -96,17 +96,17 @@ def test_worker_crash_is_reported_and_the_batch_goes_on() -> None:
 
 
 @pytest.mark.parametrize("kill_at", [(13,), (13, 14), (0, 1, 2, 3, 4, 5, 6, 7, 8)])
-def test_a_crash_among_results_sent_together_is_found(kill_at: tuple[int, ...]) -> None:
-    """Workers send up to _CHUNK results in one message, so a worker that dies may take planned
-    goals with it: exactly the goals that kill their worker get a crash, all others their plan
-    (the suspects are planned again, one at a time), however many crashers lie side by side."""
+def test_a_crash_among_results_not_sent_yet_is_found(kill_at: tuple[int, ...]) -> None:
+    """Workers send what they planned every _FLUSH_S, so a worker that dies takes planned goals
+    with it: exactly the goals that kill their worker get a crash, all others their plan (those
+    it took with it are planned again), however many crashers lie side by side."""
     from pivotgait import batch
 
     rng = np.random.default_rng(7)
     goals = [(float(x), float(y), 0.0) for x, y in rng.uniform(-0.6, 0.6, (30, 2))]
     for i in kill_at:
         goals[i] = (crashy.KILL_X, 0.01 * i, 0.0)
-    assert batch._CHUNK > 1 and batch._PREFETCH > batch._CHUNK  # results do travel together
+    assert batch._FLUSH_S > 0.05 and batch._FLUSH_MAX > 1  # results do wait to travel together
     got = plan_many(goals, workers=2, plan_fn=crashy.plan_or_die)
     for i, out in enumerate(got):
         if i in kill_at:
@@ -114,6 +114,38 @@ def test_a_crash_among_results_sent_together_is_found(kill_at: tuple[int, ...]) 
         else:
             assert isinstance(out, pivotgait.Plan), (i, out)
             assert _same(out, pivotgait.plan(goals[i]))
+
+
+def test_spawned_workers_equal_sequential(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where workers cannot be forked (other threads, other platforms) they are spawned: the
+    same plans, and a crash is still pinned on its goal."""
+    import multiprocessing as mp
+
+    from pivotgait import batch
+
+    monkeypatch.setattr(batch, "_context", lambda: mp.get_context("spawn"))
+    goals = [GOALS[0], (crashy.KILL_X, 0.1, 0.0), GOALS[1], GOALS[2]]
+    got = plan_many(goals, workers=2, plan_fn=crashy.plan_or_die)
+    assert isinstance(got[1], WorkerCrashError) and "SIGKILL" in str(got[1])
+    for i in (0, 2, 3):
+        assert _same(got[i], pivotgait.plan(goals[i]))
+
+
+def _exit_at_once(*args: Any) -> None:
+    os._exit(3)
+
+
+def test_workers_that_die_at_start_end_the_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Workers that die before planning anything are not started again and again: after
+    _FRUITLESS of them every goal left gets a crash that says so."""
+    from pivotgait import batch
+
+    monkeypatch.setattr(batch, "_worker_main", _exit_at_once)
+    got = plan_many(GOALS, workers=2)
+    assert len(got) == len(GOALS)
+    for out in got:
+        assert isinstance(out, WorkerCrashError)
+        assert "exited with code 3 before planning any goal" in str(out), out
 
 
 def test_dask_backend_equals_local(sequential: list[Any]) -> None:

@@ -17,12 +17,15 @@ Two entry points:
   already in the file, so that no goal is lost or planned twice.
 
 Local workers are processes forked on Linux when the calling process runs no
-other thread (they start in milliseconds), spawned otherwise (safe with threads,
-the same on every platform). Each worker gets its own pipe and at most
-two goals at a time, so the parent always knows which goal a dead worker was
-planning. As with any ``spawn``-based pool, a script that calls
-:func:`plan_many` with ``workers > 1`` must guard its entry point with
-``if __name__ == "__main__":``.
+other thread (they start in milliseconds), spawned otherwise (safe with threads;
+POSIX systems only). The workers take the goals themselves, one at a time, from one
+shared pipe of tokens (the farthest goals first), so that the parent does nothing
+while they plan; each reads its token straight into shared memory, so the parent
+always knows which goal a dead worker was planning, and the goals it had planned
+but not sent yet are planned again. A worker sends what it has planned every
+:data:`_FLUSH_S` and when the goals run out. As with any ``spawn``-based pool, a
+script that calls :func:`plan_many` with ``workers > 1`` must guard its entry point
+with ``if __name__ == "__main__":``.
 
 The Dask backend (``scheduler="tcp://host:port"`` or a ``distributed.Client``)
 needs the ``[dask]`` extra; it is imported only when asked for.
@@ -30,6 +33,7 @@ needs the ``[dask]`` extra; it is imported only when asked for.
 
 from __future__ import annotations
 
+import array
 import contextlib
 import csv
 import inspect
@@ -38,6 +42,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import select
 import signal
 import sys
 import threading
@@ -48,6 +53,8 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .errors import InfeasibleError, InputError, PivotgaitError
 from .helper import helper_thread_idle, threads_default
@@ -74,13 +81,13 @@ START_COLUMNS = ("start_x", "start_y", "start_theta", "start_l1", "start_l2")
 GOAL_COLUMNS = ("x", "y", "theta")
 """Required CSV columns of a goal [m, m, rad]."""
 
-_PREFETCH = 8
-"""Goals queued per local worker while many remain (near the end: one at a time)."""
-_CHUNK = 4
-"""Results a local worker sends in one message at most (see :func:`_worker_main`). Against one
-a message (and 2 goals queued), on 200 goals with 2 workers: the parent's CPU time 27-38 instead
-of 53-58 ms, the workers busy 93-95 instead of 90-92 % of the wall time; the speed-up, both
-alternated in one process, 1.67x and 1.73x against 1.61x and 1.59x (8 a message: 1.57x, 1.56x)."""
+_FLUSH_S = 0.2
+"""A local worker sends what it has planned at least this often [s] (and when it runs out of
+goals), so that a crash loses at most this much work and the progress bar moves."""
+_FLUSH_MAX = 256
+"""Results a local worker sends in one message at most."""
+_TOKEN = array.array("i")
+"""A goal's position in the token pipe: a native int32."""
 
 
 class WorkerCrashError(PivotgaitError):
@@ -176,42 +183,80 @@ def _dask_task(goal: Any, start: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]
     return _for_transport(_run_one(goal, start, plan_fn, kwargs, worker=True))
 
 
-def _worker_main(conn: Connection, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> None:
-    """Loop of a local worker process: receive ``(pos, goal, start, solo)``, send a list of
-    ``(pos, outcome)``.
+def _worker_main(
+    conn: Connection,
+    tokens: Any,
+    current: Any,
+    claim: Any,
+    wid: int,
+    tasks: Sequence[tuple[Any, Any]],
+    plan_fn: PlanFn,
+    kwargs: Mapping[str, Any],
+    close_fd: int | None,
+    near_end: int,
+) -> None:
+    """Loop of a local worker process: take goals from the shared token pipe, send back lists
+    of ``(pos, outcome)``.
 
-    Results go back in lists of up to :data:`_CHUNK`: the worker keeps planning the goals
-    already waiting in its pipe before it sends (one message, one wake-up of the parent, for
-    several plans). A ``solo`` goal (a suspect after a crash) is planned alone: what was
-    planned before it is sent first, and its own result right after it.
+    A token is a goal's position (a native ``int32``). The worker reads it straight into
+    ``current`` (shared memory), so that the parent knows which goal a worker that dies was
+    planning, whenever it dies; once the goal is planned it marks ``claim[pos] = wid`` (planned,
+    not sent yet) and ``current`` -1. It sends what it has planned when :data:`_FLUSH_S` has
+    passed since its last message, after :data:`_FLUSH_MAX` results, and whenever the token pipe
+    is empty or holds at most ``near_end`` goals (so that the last messages, which the parent
+    reads after the last plans, are short); it ends when the pipe is closed (the parent has
+    every result, or is gone).
     """
     # Ctrl-C reaches the whole process group; the parent decides and ends the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if close_fd is not None:  # a forked worker's copy of the token pipe's write end
+        with contextlib.suppress(OSError):
+            os.close(close_fd)
+    fd = tokens if isinstance(tokens, int) else tokens.fileno()
     done: list[tuple[int, Outcome]] = []
-    msg: Any = _recv(conn)
-    while msg is not None:
-        pos, goal, start, solo = msg
-        if solo and done:  # what came before goes first: a crash then points at this goal
-            if not _send(conn, done):
-                return
-            done = []
+    last = time.monotonic()
+    while True:
+        try:
+            got = os.readv(fd, [current])
+        except BlockingIOError:  # no goal waiting: send what is planned, then wait for more
+            if done:
+                if not _send(conn, done):
+                    return
+                done, last = [], time.monotonic()
+            select.select([fd], [], [])
+            continue
+        except OSError:
+            break
+        if got != _TOKEN.itemsize:  # 0: the pipe is closed (tokens are written whole)
+            break
+        pos = current[0]
+        goal, start = tasks[pos]
         done.append((pos, _for_transport(_run_one(goal, start, plan_fn, kwargs, worker=True))))
-        more = not solo and len(done) < _CHUNK and _waiting(conn)
-        if not more:
+        claim[pos] = wid
+        current[0] = -1
+        if (
+            len(done) >= _FLUSH_MAX
+            or time.monotonic() - last >= _FLUSH_S
+            or _tokens_left(fd) <= near_end
+        ):
             if not _send(conn, done):
                 return
-            done = []
-        msg = _recv(conn)
+            done, last = [], time.monotonic()
     if done:
         _send(conn, done)
 
 
-def _recv(conn: Connection) -> Any:
-    """The next message, or None when the parent is gone or says stop."""
+def _tokens_left(fd: int) -> int:
+    """Goals waiting in the token pipe (``FIONREAD``), or 0 where that cannot be read."""
+    import fcntl  # POSIX only, as local workers are
+    import termios
+
+    buf = array.array("i", [0])
     try:
-        return conn.recv()
-    except (EOFError, OSError):
-        return None
+        fcntl.ioctl(fd, termios.FIONREAD, buf)
+    except OSError:
+        return 0
+    return buf[0] // _TOKEN.itemsize
 
 
 def _send(conn: Connection, done: list[tuple[int, Outcome]]) -> bool:
@@ -220,13 +265,6 @@ def _send(conn: Connection, done: list[tuple[int, Outcome]]) -> bool:
     except (BrokenPipeError, OSError):
         return False
     return True
-
-
-def _waiting(conn: Connection) -> bool:
-    try:
-        return bool(conn.poll())
-    except (EOFError, OSError):
-        return False
 
 
 def _describe_exit(code: int | None) -> str:
@@ -242,37 +280,25 @@ def _describe_exit(code: int | None) -> str:
 
 
 class _Worker:
-    def __init__(self, ctx: Any, plan_fn: PlanFn, kwargs: Mapping[str, Any]) -> None:
-        parent, child = ctx.Pipe(duplex=True)
+    def __init__(self, ctx: Any, wid: int, pipe: _TokenPipe, tasks: Any, plan_fn: PlanFn,
+                 kwargs: Mapping[str, Any], workers: int) -> None:
+        parent, child = ctx.Pipe(duplex=False)
+        self.wid = wid
         self.conn: Connection = parent
+        self.current = ctx.RawArray(_TOKEN.typecode, [-1])
+        forked = ctx.get_start_method() == "fork"
         self.proc = ctx.Process(
-            target=_worker_main, args=(child, plan_fn, dict(kwargs)), daemon=True
+            target=_worker_main,
+            args=(child, pipe.r if forked else pipe.reader, self.current, pipe.claim, wid,
+                  tasks, plan_fn, dict(kwargs), pipe.w if forked else None, 2 * workers),
+            daemon=True,
         )
         self.proc.start()
         child.close()
-        self.queue: deque[int] = deque()
-        self.solo: set[int] = set()  # queued goals sent to be planned alone
-        self.told = False  # told to stop
-
-    def answered(self, pos: int) -> None:
-        self.queue.remove(pos)
-        self.solo.discard(pos)
-
-    def send(self, pos: int, goal: Any, start: Any, *, solo: bool = False) -> None:
-        self.conn.send((pos, goal, start, solo))
-        self.queue.append(pos)
-        if solo:
-            self.solo.add(pos)
-
-    def tell_stop(self) -> None:
-        if not self.told:
-            with contextlib.suppress(OSError):
-                self.conn.send(None)
-            self.told = True
+        self.delivered = False  # sent a result, or died on a goal
 
     def stop(self, *, force: bool) -> None:
         if not force:
-            self.tell_stop()
             self.proc.join(timeout=5)
         if self.proc.is_alive():
             self.proc.terminate()
@@ -281,6 +307,44 @@ class _Worker:
             self.proc.kill()
             self.proc.join()
         self.conn.close()
+
+
+class _TokenPipe:
+    """The goals still to plan, as tokens (positions, native int32) in one pipe that every
+    worker reads from: a read of one token is atomic, so no lock is needed and no worker can
+    die holding one; the parent only writes (non-blocking, whole tokens, at most ``PIPE_BUF``
+    bytes a write, so that no token is ever split)."""
+
+    def __init__(self, ctx: Any, order: Sequence[int]) -> None:
+        n = len(order)
+        self.r, self.w = os.pipe()
+        os.set_blocking(self.r, False)  # shared by every reader: an empty pipe is not a wait
+        os.set_blocking(self.w, False)
+        self.reader = Connection(self.r, writable=False)  # how a spawned worker gets the fd
+        self.claim = ctx.RawArray(_TOKEN.typecode, n)  # claim[pos]: the worker that planned it
+        self.backlog: deque[int] = deque(order)
+
+    def top_up(self) -> None:
+        """Write what the pipe takes now of the backlog."""
+        per = max(1, select.PIPE_BUF // _TOKEN.itemsize)
+        while self.backlog:
+            part = [self.backlog.popleft() for _ in range(min(per, len(self.backlog)))]
+            try:
+                os.write(self.w, array.array(_TOKEN.typecode, part).tobytes())
+            except BlockingIOError:  # full: the rest on the next wake-up
+                self.backlog.extendleft(reversed(part))
+                return
+
+    def close(self) -> None:
+        """Close the write end: the workers read end-of-file and exit."""
+        if self.w >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self.w)
+            self.w = -1
+
+    def release(self) -> None:
+        self.close()
+        self.reader.close()
 
 
 def _other_threads() -> list[threading.Thread]:
@@ -303,89 +367,116 @@ def _context() -> Any:
     return mp.get_context("spawn")
 
 
+def _longest_first(tasks: Sequence[tuple[Any, Any]], start: Any) -> list[int]:
+    """The goals' positions, the farthest from their start first.
+
+    Plan time grows with the distance (Spearman 0.60 on the benchmark's 200 goals), so the
+    batch ends on short plans and the workers finish close together: simulated on those
+    goals' times, 2 workers end on average 1.2 ms after the ideal instead of 3.8 ms in a
+    random order. Goals that are not three numbers (they fail at once) go last.
+    """
+
+    def far(pos: int) -> float:
+        goal, own = tasks[pos]
+        try:
+            sx, sy = (own or start or (0.0, 0.0))[:2]
+            d = math.hypot(float(goal[0]) - float(sx), float(goal[1]) - float(sy))
+        except (TypeError, ValueError, IndexError):
+            return 0.0
+        return -d if math.isfinite(d) else 0.0
+
+    return sorted(range(len(tasks)), key=far)
+
+
+_FRUITLESS = 3
+"""Worker processes in a row that die before planning anything: then the batch stops trying."""
+
+
 def _iter_local(
     tasks: Sequence[tuple[Any, Any]], workers: int, plan_fn: PlanFn, kwargs: Mapping[str, Any]
 ) -> Iterator[tuple[int, Outcome]]:
+    if os.name != "posix":
+        raise InputError(
+            f"workers = {workers}: local worker processes need a POSIX system (Linux, macOS); "
+            "valid here: workers=1, or a Dask scheduler"
+        )
     ctx = _context()
-    pending: deque[int] = deque(range(len(tasks)))
-    pool: list[_Worker] = []
+    n = len(tasks)
+    pipe = _TokenPipe(ctx, _longest_first(tasks, kwargs.get("start")))
+    received = bytearray(n)
+    remaining = n
+    pool: dict[int, _Worker] = {}
+    next_wid = 1
+    fruitless = 0
     ok_exit = False
     try:
-        pool = [_Worker(ctx, plan_fn, kwargs) for _ in range(min(workers, len(tasks)))]
-        remaining = len(tasks)
-        suspects: set[int] = set()  # goals to plan alone: one of them crashed a worker
+        pipe.top_up()
+        for _ in range(min(workers, n)):
+            pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers)
+            next_wid += 1
         while remaining:
-            # queues shrink near the end, so that no worker waits on another's queue
-            depth = min(_PREFETCH, max(1, len(pending) // max(1, len(pool))))
-            for w in pool:
-                while pending and len(w.queue) < depth:
-                    pos = pending.popleft()
-                    try:
-                        w.send(pos, *tasks[pos], solo=pos in suspects)
-                    except OSError:  # died before we could send: found by its sentinel
-                        pending.appendleft(pos)
-                        break
-            by_conn = {w.conn: w for w in pool}
-            by_sentinel = {w.proc.sentinel: w for w in pool}
+            by_conn = {w.conn: w for w in pool.values()}
+            by_sentinel = {w.proc.sentinel: w for w in pool.values()}
             ready = wait([*by_conn, *by_sentinel])
             dead: list[_Worker] = []
             for obj in ready:
                 w = by_conn.get(obj)  # type: ignore[call-overload]
-                if w is not None:
-                    try:
-                        got = w.conn.recv()
-                    except (EOFError, OSError):
-                        dead.append(w)
-                        continue
-                    for pos, out in got:
-                        w.answered(pos)
-                        suspects.discard(pos)
-                        remaining -= 1
-                        yield pos, out
-                else:
+                if w is None:
                     dead.append(by_sentinel[obj])
-            for w in dict.fromkeys(dead):
-                # results already sent before the death are still in the pipe
-                while w.queue:
-                    try:
-                        if not w.conn.poll():
-                            break
-                        got = w.conn.recv()
-                    except (EOFError, OSError):
-                        break
-                    for pos, out in got:
-                        w.answered(pos)
-                        suspects.discard(pos)
+                    continue
+                try:
+                    got = w.conn.recv()
+                except (EOFError, OSError):
+                    dead.append(w)
+                    continue
+                w.delivered = True
+                for pos, out in got:
+                    if not received[pos]:
+                        received[pos] = 1
                         remaining -= 1
                         yield pos, out
+            for w in dict.fromkeys(dead):
+                # results it sent before it died are still in the pipe
+                with contextlib.suppress(EOFError, OSError):
+                    while w.conn.poll():
+                        for pos, out in w.conn.recv():
+                            if not received[pos]:
+                                received[pos] = 1
+                                remaining -= 1
+                                yield pos, out
                 w.proc.join(timeout=5)
-                code = w.proc.exitcode
-                if w.queue:
-                    # the unanswered goals were planned in order and sent back in lists of up to
-                    # _CHUNK: the one that crashed is among the first _CHUNK. Alone (a suspect
-                    # sent solo, or the only one queued) it is that one; else those go back to be
-                    # planned alone, and the others back in line.
-                    first = w.queue[0]
-                    if first in w.solo or len(w.queue) == 1:
-                        w.queue.popleft()
-                        suspects.discard(first)
-                        remaining -= 1
-                        yield first, WorkerCrashError(_describe_exit(code))
-                    else:
-                        suspects.update(list(w.queue)[:_CHUNK])
-                    pending.extendleft(reversed(w.queue))
-                    w.queue.clear()
+                crashed = w.current[0]
+                if crashed >= 0 and not received[crashed] and pipe.claim[crashed] != w.wid:
+                    received[crashed] = 1
+                    remaining -= 1
+                    w.delivered = True
+                    yield crashed, WorkerCrashError(_describe_exit(w.proc.exitcode))
+                # what it planned and had not sent yet goes back in line
+                claims = np.frombuffer(pipe.claim, dtype=np.int32)
+                lost = [int(p) for p in np.flatnonzero(claims == w.wid) if not received[p]]
+                pipe.backlog.extendleft(reversed(lost))
+                fruitless = 0 if w.delivered or lost else fruitless + 1
                 w.stop(force=True)
-                pool.remove(w)
-                if remaining and len(pool) < workers:
-                    pool.append(_Worker(ctx, plan_fn, kwargs))
+                del pool[w.wid]
+                if remaining and len(pool) < workers and fruitless < _FRUITLESS:
+                    pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers)
+                    next_wid += 1
+                if remaining and not pool:  # workers die before planning anything: give up
+                    detail = _describe_exit(w.proc.exitcode).replace(
+                        "while planning this goal", "before planning any goal"
+                    )
+                    for pos in range(n):
+                        if not received[pos]:
+                            received[pos] = 1
+                            remaining -= 1
+                            yield pos, WorkerCrashError(f"{detail} ({fruitless} in a row)")
+            pipe.top_up()
         ok_exit = True
     finally:
-        if ok_exit:  # all told to stop first: they finish their exits side by side
-            for w in pool:
-                w.tell_stop()
-        for w in pool:
+        pipe.close()  # every worker reads end-of-file and exits, side by side
+        for w in pool.values():
             w.stop(force=not ok_exit)
+        pipe.release()
 
 
 def _dask_client(scheduler: Any) -> tuple[Any, bool]:

@@ -82,6 +82,17 @@ class Plan:
     options: dict[str, Any] = field(default_factory=dict)
     solution: Any = field(default=None, repr=False, compare=False)
 
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        """Pickle as one buffer of numbers (see :func:`_packed`), or field by field if unusual.
+
+        A batch sends every plan from its worker to the parent: this form unpickles in about a
+        third of the time of the field-by-field one (a plan is 25 objects and 4 arrays).
+        """
+        packed = _packed(self)
+        if packed is None:
+            return super().__reduce_ex__(protocol)
+        return (_from_packed, packed)
+
     @property
     def sow(self) -> int:
         """Number of Steps-of-Walking k."""
@@ -147,3 +158,75 @@ class Plan:
     def summary_rows(self) -> list[tuple[int, str, float, float, float]]:
         """``(index, side, x, y, yaw)`` per footstep, for tables."""
         return [(i, f.side, f.x, f.y, f.yaw) for i, f in enumerate(self.footsteps)]
+
+
+def _packed(plan: Plan) -> tuple[Any, ...] | None:
+    """The arguments of :func:`_from_packed` for ``plan``, or None when a field is not of the
+    usual type and shape (then it pickles field by field).
+
+    The arrays and the footsteps' coordinates travel in one float64 buffer: start (5), goal
+    (3), inputs (4k), states (5(k + 1)), then (x, y, yaw) of the 2 + 2k footsteps.
+    """
+    k = plan.inputs.shape[0] if isinstance(plan.inputs, np.ndarray) else -1
+    arrays = (plan.start, plan.goal, plan.inputs, plan.states)
+    shapes = ((5,), (3,), (k, 4), (k + 1, 5))
+    fs = plan.footsteps
+    if (
+        k < 0
+        or any(
+            not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != sh
+            for a, sh in zip(arrays, shapes, strict=True)
+        )
+        or type(fs) is not list
+        or any(type(f) is not Footstep or f.side not in ("left", "right") for f in fs)
+        or type(plan.attempts) is not tuple
+        or any(type(a) is not Attempt for a in plan.attempts)
+    ):
+        return None
+    steps = np.array([(f.x, f.y, f.yaw) for f in fs], dtype=np.float64).reshape(-1)
+    buf = np.concatenate([*(a.reshape(-1) for a in arrays), steps]).tobytes()
+    sides = "".join("l" if f.side == "left" else "r" for f in fs)
+    attempts = tuple((a.sow, a.outcome, a.goal_error, a.detail) for a in plan.attempts)
+    scalars = (plan.goal_error, plan.energy_A, plan.energy_A_prime, plan.iterations, plan.time_ms,
+               plan.method, plan.k_min_eq5)
+    return (plan.robot, k, buf, sides, scalars, attempts, plan.options, plan.solution)
+
+
+def _from_packed(
+    robot: Robot,
+    k: int,
+    buf: bytes,
+    sides: str,
+    scalars: tuple[Any, ...],
+    attempts: tuple[tuple[Any, ...], ...],
+    options: dict[str, Any],
+    solution: Any,
+) -> Plan:
+    """The plan :func:`_packed` described."""
+    a = np.frombuffer(buf, dtype=np.float64).copy()
+    i = 8 + 4 * k
+    j = i + 5 * (k + 1)
+    xyz = a[j:].reshape(-1, 3).tolist()
+    footsteps = [
+        Footstep("left" if s == "l" else "right", x, y, yaw)
+        for s, (x, y, yaw) in zip(sides, xyz, strict=True)
+    ]
+    goal_error, energy_a, energy_a_prime, iterations, time_ms, method, k_min_eq5 = scalars
+    return Plan(
+        robot=robot,
+        start=a[:5],
+        goal=a[5:8],
+        inputs=a[8:i].reshape(k, 4),
+        states=a[i:j].reshape(k + 1, 5),
+        footsteps=footsteps,
+        goal_error=goal_error,
+        energy_A=energy_a,
+        energy_A_prime=energy_a_prime,
+        iterations=iterations,
+        time_ms=time_ms,
+        method=method,
+        attempts=tuple(Attempt(*t) for t in attempts),
+        k_min_eq5=k_min_eq5,
+        options=options,
+        solution=solution,
+    )
