@@ -6,8 +6,10 @@ Plans the benchmark's random goals (``benchmarks/run.py``: seed 0, x, y ~ U[-3, 
 theta ~ U[-pi, pi], from (0, 0, 0, 0.19, 0.19), HRP-2) with
 :func:`pivotgait.plan_many` at ``workers=1`` (in this process) and ``workers=2``
 (two forked worker processes, start-up included), each plan on one thread
-(``threads=1``), alternating the two ``R`` times; the speed-up is the ratio of the
-median wall times. For comparison, ``workers=1`` with the planner's helper thread
+(``threads=1``), side by side ``R`` times (in the order 1, 2 and then 2, 1, so that a drift
+of the shared host's speed does not favour either); the speed-up is the median over the rounds
+of each round's ratio of the two wall times (the ratio of the median wall times is printed
+too). For comparison, ``workers=1`` with the planner's helper thread
 (``threads=2``, what ``plan_many(workers=1)`` does on 2 CPUs by default) runs in the
 same rounds. A control measures what the
 machine's two cores give on a pure-Python loop in 1 and 2 processes at the same
@@ -80,7 +82,7 @@ def control(n: int = 6_000_000) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--goals", type=int, default=200, help="random goals (default 200)")
-    ap.add_argument("--repeats", type=int, default=3, help="alternating runs per worker count")
+    ap.add_argument("--repeats", type=int, default=15, help="rounds (one run of each worker count)")
     ap.add_argument("--out", type=Path, default=HERE / "BATCH.md")
     args = ap.parse_args(argv)
     goals = [g["goal"] for g in make_goals(args.goals)[3:]]
@@ -93,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     ref: list[str] | None = None
     for r in range(args.repeats):
         controls.append(control())
-        for w in (1, 2, 3):
+        for w in (1, 2, 3) if r % 2 == 0 else (3, 2, 1):
             c0 = cpu_ticks()
             t0 = time.perf_counter()
             if w == 3:
@@ -116,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"run {r + 1}: {label} {times[w][-1]:.2f} s", flush=True)
     t1, t2 = statistics.median(times[1]), statistics.median(times[2])
     t3 = statistics.median(times[3])
-    speed = t1 / t2
+    speed = statistics.median(a / b for a, b in zip(times[1], times[2], strict=True))
+    speed_of_medians = t1 / t2
+    per_round = sorted(a / b for a, b in zip(times[1], times[2], strict=True))
     ctl = statistics.median(controls)
     eff = statistics.median(b / (2 * t) for b, t in zip(busy[2], times[2], strict=True))
     slow = statistics.median(busy[2]) / statistics.median(busy[1])
@@ -133,7 +137,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.goals} random goals of `benchmarks/run.py` ({ok} planned, the rest reported as errors), "
             "`pivotgait.plan_many(goals, workers=N, threads=1)`, wall time including the workers' "
             "start-up (forked on Linux), "
-            f"{args.repeats} alternating runs each (median).",
+            f"{args.repeats} rounds, each one run of every row side by side (the order reversed every "
+            "other round); the speed-up is the median of the rounds' ratios "
+            f"(ratio of the median times: {speed_of_medians:.2f}; the rounds' ratios from "
+            f"{per_round[0]:.2f} to {per_round[-1]:.2f}, quartiles "
+            f"{per_round[len(per_round) // 4]:.2f} and {per_round[(3 * len(per_round)) // 4]:.2f}).",
             "",
             "| workers | median s | runs s | speed-up |",
             "|---|---|---|---|",

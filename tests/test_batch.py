@@ -352,3 +352,15 @@ def test_workers_plan_on_one_thread_and_still_fork() -> None:
         assert _context().get_start_method() == "fork"
     got = plan_many(GOALS[:2], workers=2, plan_fn=_threads_seen)
     assert [str(e) for e in got] == ["threads 1", "threads 1"]
+
+
+def test_goals_go_out_farthest_first() -> None:
+    """The token order: the farthest goal from its start first (long plans early, so the batch
+    ends on short ones); goals that are not three numbers, or not finite, last."""
+    from pivotgait.batch import _longest_first
+
+    tasks = [((0.5, 0.0, 0.0), None), ((2.0, 0.0, 0.0), None), ("bad", None),
+             ((0.2, 0.2, 0.0), (3.0, 0.0, 0.0, 0.19, 0.19)), ((math.nan, 0.0, 0.0), None),
+             ((1.0, 1.0, 0.0), None)]
+    assert _longest_first(tasks, None) == [3, 1, 5, 0, 2, 4]
+    assert _longest_first(tasks, (2.0, 0.0, 0.0, 0.19, 0.19))[:2] == [3, 0]
