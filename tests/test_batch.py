@@ -308,6 +308,55 @@ def test_resume_after_killed_run(tmp_path: Path, how: str, workers: int, sig: in
                                   **_strip(pivotgait.plan(tuple(gx)).to_dict())}
 
 
+def _alive_with(text: str) -> list[int]:
+    """The processes whose command line holds ``text`` (forked workers keep their parent's)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if text.encode() in cmd and ") Z " not in stat:  # zombies are gone already
+                pids.append(int(d.name))
+    return pids
+
+
+SLOW_RUNNER = textwrap.dedent(
+    """
+    import sys
+    sys.path.insert(0, sys.argv[3])
+    from pivotgait.batch import run_batch
+    from support import crashy
+    if __name__ == "__main__":
+        run_batch(sys.argv[1], sys.argv[2], workers=2, progress=False, plan_fn=crashy.plan_slowly)
+    """
+)
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
+def test_workers_end_soon_after_a_killed_parent(tmp_path: Path) -> None:
+    """A batch that would keep the workers busy for 5 s more: SIGKILL the parent as its first
+    lines arrive, and its workers are gone within 2 s (each stops after the goal at hand), not
+    planning the goals left in the token pipe."""
+    rows = [f"{0.2 + 0.01 * (i % 7)},{0.1 - 0.01 * (i % 5)},0.1" for i in range(1000)]
+    g = _csv(tmp_path, rows, header="x,y,theta")
+    out = tmp_path / "plans.jsonl"
+    script = tmp_path / "orphans.py"
+    script.write_text(SLOW_RUNNER)
+    tests_dir = str(Path(__file__).resolve().parent)
+    proc = subprocess.Popen([sys.executable, str(script), str(g), str(out), tests_dir],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _kill_when(proc, out, 1, signal.SIGKILL)
+    assert 1 <= len(_lines(out)) < len(rows) / 2  # killed early on
+    t0 = time.monotonic()
+    while _alive_with(str(script)) and time.monotonic() - t0 < 10:
+        time.sleep(0.05)
+    assert not _alive_with(str(script)), "workers outlived their parent"
+    assert time.monotonic() - t0 < 2.0
+
+
 def test_progress_bar_on_a_terminal_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A live bar on a terminal; in a log or a pipe, only the one summary line of the CLI."""
     import contextlib

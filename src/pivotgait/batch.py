@@ -19,7 +19,8 @@ Two entry points:
 Local workers are processes forked on Linux when the calling process runs no
 other thread (they start in milliseconds), spawned otherwise (safe with threads;
 POSIX systems only). The workers take the goals themselves, one at a time, from one
-shared pipe of tokens (the farthest goals first), so that the parent does nothing
+shared pipe of tokens (for :func:`plan_many` the farthest goals first; for
+:func:`run_batch`, which writes in the CSV's order, in that order), so that the parent does nothing
 while they plan; each reads its token straight into shared memory, so the parent
 always knows which goal a dead worker was planning, and the goals it had planned
 but not sent yet are planned again. A worker sends what it has planned every
@@ -192,7 +193,7 @@ def _worker_main(
     tasks: Sequence[tuple[Any, Any]],
     plan_fn: PlanFn,
     kwargs: Mapping[str, Any],
-    close_fd: int | None,
+    close_fds: tuple[int, ...],
     near_end: int,
 ) -> None:
     """Loop of a local worker process: take goals from the shared token pipe, send back lists
@@ -205,17 +206,18 @@ def _worker_main(
     passed since its last message, after :data:`_FLUSH_MAX` results, and whenever the token pipe
     is empty or holds at most ``near_end`` goals (so that the last messages, which the parent
     reads after the last plans, are short); it ends when the pipe is closed (the parent has
-    every result, or is gone).
+    every result), or after the goal at hand when the parent is gone.
     """
     # Ctrl-C reaches the whole process group; the parent decides and ends the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if close_fd is not None:  # a forked worker's copy of the token pipe's write end
+    parent = os.getppid()
+    for other in close_fds:  # a forked worker's copies of the parent's ends
         with contextlib.suppress(OSError):
-            os.close(close_fd)
+            os.close(other)
     fd = tokens if isinstance(tokens, int) else tokens.fileno()
     done: list[tuple[int, Outcome]] = []
     last = time.monotonic()
-    while True:
+    while os.getppid() == parent:
         try:
             got = os.readv(fd, [current])
         except BlockingIOError:  # no goal waiting: send what is planned, then wait for more
@@ -281,16 +283,19 @@ def _describe_exit(code: int | None) -> str:
 
 class _Worker:
     def __init__(self, ctx: Any, wid: int, pipe: _TokenPipe, tasks: Any, plan_fn: PlanFn,
-                 kwargs: Mapping[str, Any], workers: int) -> None:
+                 kwargs: Mapping[str, Any], workers: int, others: Iterable[_Worker]) -> None:
         parent, child = ctx.Pipe(duplex=False)
         self.wid = wid
         self.conn: Connection = parent
         self.current = ctx.RawArray(_TOKEN.typecode, [-1])
         forked = ctx.get_start_method() == "fork"
+        # a forked worker holds copies of the token pipe's write end and of the other workers'
+        # result pipes: closed at its start, so that end-of-file and broken pipes reach it
+        close = (pipe.w, parent.fileno(), *(w.conn.fileno() for w in others)) if forked else ()
         self.proc = ctx.Process(
             target=_worker_main,
             args=(child, pipe.r if forked else pipe.reader, self.current, pipe.claim, wid,
-                  tasks, plan_fn, dict(kwargs), pipe.w if forked else None, 2 * workers),
+                  tasks, plan_fn, dict(kwargs), close, 2 * workers),
             daemon=True,
         )
         self.proc.start()
@@ -393,8 +398,19 @@ _FRUITLESS = 3
 
 
 def _iter_local(
-    tasks: Sequence[tuple[Any, Any]], workers: int, plan_fn: PlanFn, kwargs: Mapping[str, Any]
+    tasks: Sequence[tuple[Any, Any]],
+    workers: int,
+    plan_fn: PlanFn,
+    kwargs: Mapping[str, Any],
+    *,
+    in_order: bool = False,
 ) -> Iterator[tuple[int, Outcome]]:
+    """Plan ``tasks`` on local worker processes; yield ``(pos, outcome)`` as they come.
+
+    ``in_order=True`` hands the goals out in their order instead of the farthest first, so that
+    they come back nearly in order (:func:`run_batch` writes its lines in the order of the CSV:
+    then it can write them as they come).
+    """
     if os.name != "posix":
         raise InputError(
             f"workers = {workers}: local worker processes need a POSIX system (Linux, macOS); "
@@ -402,7 +418,8 @@ def _iter_local(
         )
     ctx = _context()
     n = len(tasks)
-    pipe = _TokenPipe(ctx, _longest_first(tasks, kwargs.get("start")))
+    order = range(n) if in_order else _longest_first(tasks, kwargs.get("start"))
+    pipe = _TokenPipe(ctx, order)
     received = bytearray(n)
     remaining = n
     pool: dict[int, _Worker] = {}
@@ -410,10 +427,15 @@ def _iter_local(
     fruitless = 0
     ok_exit = False
     try:
+
+        def start() -> None:
+            nonlocal next_wid
+            pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers, pool.values())
+            next_wid += 1
+
         pipe.top_up()
         for _ in range(min(workers, n)):
-            pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers)
-            next_wid += 1
+            start()
         while remaining:
             by_conn = {w.conn: w for w in pool.values()}
             by_sentinel = {w.proc.sentinel: w for w in pool.values()}
@@ -459,8 +481,7 @@ def _iter_local(
                 w.stop(force=True)
                 del pool[w.wid]
                 if remaining and len(pool) < workers and fruitless < _FRUITLESS:
-                    pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers)
-                    next_wid += 1
+                    start()
                 if remaining and not pool:  # workers die before planning anything: give up
                     detail = _describe_exit(w.proc.exitcode).replace(
                         "while planning this goal", "before planning any goal"
@@ -536,6 +557,7 @@ def _iter_outcomes(
     scheduler: Any,
     plan_fn: PlanFn,
     kwargs: Mapping[str, Any],
+    in_order: bool = False,
 ) -> Iterator[tuple[int, Outcome]]:
     if not tasks:
         return iter(())
@@ -543,7 +565,7 @@ def _iter_outcomes(
         return _iter_dask(tasks, scheduler, plan_fn, kwargs)
     if workers == 1:
         return ((pos, _run_one(g, s, plan_fn, kwargs)) for pos, (g, s) in enumerate(tasks))
-    return _iter_local(tasks, workers, plan_fn, kwargs)
+    return _iter_local(tasks, workers, plan_fn, kwargs, in_order=in_order)
 
 
 # --------------------------------------------------------------------------------------
@@ -1044,7 +1066,7 @@ def run_batch(
 
             flush()
             it = _iter_outcomes(
-                tasks, workers=n_workers, scheduler=scheduler, plan_fn=fn, kwargs=kw
+                tasks, workers=n_workers, scheduler=scheduler, plan_fn=fn, kwargs=kw, in_order=True
             )
             for pos, o in it:
                 ready[plan_idx[pos]] = o

@@ -27,3 +27,11 @@ def plan_or_die(goal: Sequence[float], **kwargs: Any) -> pivotgait.Plan:
     if goal[0] == RAISE_X:
         raise ZeroDivisionError("poisoned goal")
     return pivotgait.plan(goal, **kwargs)
+
+
+def plan_slowly(goal: Sequence[float], **kwargs: Any) -> pivotgait.Plan:
+    """:func:`pivotgait.plan` after 10 ms of sleep: a batch that lasts, for the kill tests."""
+    import time
+
+    time.sleep(0.01)
+    return pivotgait.plan(goal, **kwargs)
