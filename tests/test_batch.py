@@ -412,4 +412,5 @@ def test_goals_go_out_farthest_first() -> None:
              ((0.2, 0.2, 0.0), (3.0, 0.0, 0.0, 0.19, 0.19)), ((math.nan, 0.0, 0.0), None),
              ((1.0, 1.0, 0.0), None)]
     assert _longest_first(tasks, None) == [3, 1, 5, 0, 2, 4]
-    assert _longest_first(tasks, (2.0, 0.0, 0.0, 0.19, 0.19))[:2] == [3, 0]
+    assert _longest_first(tasks, (2.0, 0.0, 0.0, 0.19, 0.19)) == [3, 0, 5, 1, 2, 4]
+    assert _longest_first(tasks, np.array([2.0, 0.0, 0.0, 0.19, 0.19])) == [3, 0, 5, 1, 2, 4]

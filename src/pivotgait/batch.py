@@ -384,7 +384,8 @@ def _longest_first(tasks: Sequence[tuple[Any, Any]], start: Any) -> list[int]:
     def far(pos: int) -> float:
         goal, own = tasks[pos]
         try:
-            sx, sy = (own or start or (0.0, 0.0))[:2]
+            origin = own if own is not None else start if start is not None else (0.0, 0.0)
+            sx, sy = origin[0], origin[1]
             d = math.hypot(float(goal[0]) - float(sx), float(goal[1]) - float(sy))
         except (TypeError, ValueError, IndexError):
             return 0.0
