@@ -7,7 +7,8 @@ theta ~ U[-pi, pi], from (0, 0, 0, 0.19, 0.19), HRP-2) with
 :func:`pivotgait.plan_many` at ``workers=1`` (in this process) and ``workers=2``
 (two forked worker processes, start-up included), each plan on one thread
 (``threads=1``), side by side ``R`` times (in the order 1, 2 and then 2, 1, so that a drift
-of the shared host's speed does not favour either); the speed-up is the median over the rounds
+of the shared host's speed does not favour either; the helper-thread row below runs last in
+each round); the speed-up is the median over the rounds
 of each round's ratio of the two wall times (the ratio of the median wall times is printed
 too). For comparison, ``workers=1`` with the planner's helper thread
 (``threads=2``, what ``plan_many(workers=1)`` does on 2 CPUs by default) runs in the
@@ -95,7 +96,10 @@ def main(argv: list[str] | None = None) -> int:
     ref: list[str] | None = None
     for r in range(args.repeats):
         controls.append(control())
-        for w in (1, 2, 3) if r % 2 == 0 else (3, 2, 1):
+        # 1 and 2 in turns first; the helper-thread row last: plans run right after a run with
+        # the helper were slower for a while (6 % in one process, 15 % in forked workers,
+        # measured), so it must follow neither more often than the other
+        for w in (1, 2, 3) if r % 2 == 0 else (2, 1, 3):
             c0 = cpu_ticks()
             t0 = time.perf_counter()
             if w == 3:
@@ -137,8 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.goals} random goals of `benchmarks/run.py` ({ok} planned, the rest reported as errors), "
             "`pivotgait.plan_many(goals, workers=N, threads=1)`, wall time including the workers' "
             "start-up (forked on Linux), "
-            f"{args.repeats} rounds, each one run of every row side by side (the order reversed every "
-            "other round); the speed-up is the median of the rounds' ratios "
+            f"{args.repeats} rounds, each one run of every row side by side (workers=1 and 2 in turns "
+            "first, the helper-thread row last); the speed-up is the median of the rounds' ratios "
             f"(ratio of the median times: {speed_of_medians:.2f}; the rounds' ratios from "
             f"{per_round[0]:.2f} to {per_round[-1]:.2f}, quartiles "
             f"{per_round[len(per_round) // 4]:.2f} and {per_round[(3 * len(per_round)) // 4]:.2f}).",
