@@ -434,6 +434,15 @@ def _iter_local(
             pool[next_wid] = _Worker(ctx, next_wid, pipe, tasks, plan_fn, kwargs, workers, pool.values())
             next_wid += 1
 
+        def fresh(pairs: Iterable[tuple[int, Outcome]]) -> Iterator[tuple[int, Outcome]]:
+            """The outcomes of goals not answered yet, each marked answered (once a goal)."""
+            nonlocal remaining
+            for pos, out in pairs:
+                if not received[pos]:
+                    received[pos] = 1
+                    remaining -= 1
+                    yield pos, out
+
         pipe.top_up()
         for _ in range(min(workers, n)):
             start()
@@ -453,27 +462,17 @@ def _iter_local(
                     dead.append(w)
                     continue
                 w.delivered = True
-                for pos, out in got:
-                    if not received[pos]:
-                        received[pos] = 1
-                        remaining -= 1
-                        yield pos, out
+                yield from fresh(got)
             for w in dict.fromkeys(dead):
                 # results it sent before it died are still in the pipe
                 with contextlib.suppress(EOFError, OSError):
                     while w.conn.poll():
-                        for pos, out in w.conn.recv():
-                            if not received[pos]:
-                                received[pos] = 1
-                                remaining -= 1
-                                yield pos, out
+                        yield from fresh(w.conn.recv())
                 w.proc.join(timeout=5)
                 crashed = w.current[0]
                 if crashed >= 0 and not received[crashed] and pipe.claim[crashed] != w.wid:
-                    received[crashed] = 1
-                    remaining -= 1
                     w.delivered = True
-                    yield crashed, WorkerCrashError(_describe_exit(w.proc.exitcode))
+                    yield from fresh([(crashed, WorkerCrashError(_describe_exit(w.proc.exitcode)))])
                 # what it planned and had not sent yet goes back in line
                 claims = np.frombuffer(pipe.claim, dtype=np.int32)
                 lost = [int(p) for p in np.flatnonzero(claims == w.wid) if not received[p]]
@@ -487,11 +486,8 @@ def _iter_local(
                     detail = _describe_exit(w.proc.exitcode).replace(
                         "while planning this goal", "before planning any goal"
                     )
-                    for pos in range(n):
-                        if not received[pos]:
-                            received[pos] = 1
-                            remaining -= 1
-                            yield pos, WorkerCrashError(f"{detail} ({fruitless} in a row)")
+                    why = f"{detail} ({fruitless} in a row)"
+                    yield from fresh((pos, WorkerCrashError(why)) for pos in range(n))
             pipe.top_up()
         ok_exit = True
     finally:
