@@ -12,10 +12,10 @@ each round); the speed-up is the median over the rounds
 of each round's ratio of the two wall times (the ratio of the median wall times is printed
 too). For comparison, ``workers=1`` with the planner's helper thread
 (``threads=2``, what ``plan_many(workers=1)`` does on 2 CPUs by default) runs in the
-same rounds. A control measures what the
-machine's two cores give on a pure-Python loop in 1 and 2 processes at the same
-time (on a shared machine that bounds what any batch can reach). Writes
-``benchmarks/BATCH.md``.
+same rounds. Two controls bound what any batch can reach on this shared machine at that
+moment: the ceiling (the same goals planned by two forked processes with none of the
+batch's machinery, start-up included and excluded, in the same rounds) and the bare cores
+(a pure-Python loop in 1 and 2 processes at the same time). Writes ``benchmarks/BATCH.md``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import datetime as dt  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import multiprocessing as mp  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
@@ -80,6 +81,50 @@ def control(n: int = 6_000_000) -> float:
     return 2.0 * one / two
 
 
+def _ceiling_worker(goals: list[Any], order: list[int], nxt: Any, lock: Any, go: Any, out: Any) -> None:
+    go.wait()
+    t0 = time.perf_counter()
+    while True:
+        with lock:
+            i = nxt.value
+            nxt.value = i + 1
+        if i >= len(order):
+            break
+        try:
+            pivotgait.plan(goals[order[i]], start=START, threads=1)
+        except pivotgait.PivotgaitError:
+            pass
+    out.put((t0, time.perf_counter()))
+
+
+def ceiling(goals: list[Any], *, with_start_up: bool) -> float:
+    """Wall time [s] of the same goals planned by two forked processes with none of the batch's
+    machinery: they take the goals in the batch's order (the farthest first) from a shared
+    counter and drop the plans (nothing travels back). ``with_start_up=False`` starts the clock
+    when both processes are up and waiting; ``True`` when the first is created, as the batch's
+    own figure does. No batch on this machine can be faster than this, at this moment."""
+    order = sorted(range(len(goals)), key=lambda i: -math.hypot(goals[i][0] - START[0], goals[i][1] - START[1]))
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    t00 = time.perf_counter()
+    go, lock, out = ctx.Event(), ctx.Lock(), ctx.Queue()
+    nxt = ctx.RawValue("i", 0)
+    if with_start_up:
+        go.set()
+    procs = [ctx.Process(target=_ceiling_worker, args=(goals, order, nxt, lock, go, out)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    if not with_start_up:
+        time.sleep(0.3)
+        go.set()
+    ends = [out.get(), out.get()]
+    t1 = time.perf_counter()
+    for p in procs:
+        p.join()
+    if with_start_up:
+        return t1 - t00
+    return max(e for _, e in ends) - min(s for s, _ in ends)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--goals", type=int, default=200, help="random goals (default 200)")
@@ -89,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     goals = [g["goal"] for g in make_goals(args.goals)[3:]]
     load0 = os.getloadavg()[0]
     times: dict[int, list[float]] = {1: [], 2: [], 3: []}  # 3: workers=1 with threads=2
+    ceil: dict[bool, list[float]] = {True: [], False: []}  # with start-up, without
     ticks: dict[int, list[int]] = {1: [0, 0], 2: [0, 0], 3: [0, 0]}  # [busy, steal] clock ticks
     busy: dict[int, list[float]] = {1: [], 2: [], 3: []}  # sum of the plans' own time_ms [s]
     controls: list[float] = []
@@ -99,7 +145,11 @@ def main(argv: list[str] | None = None) -> int:
         # 1 and 2 in turns first; the helper-thread row last: plans run right after a run with
         # the helper were slower for a while (6 % in one process, 15 % in forked workers,
         # measured), so it must follow neither more often than the other
-        for w in (1, 2, 3) if r % 2 == 0 else (2, 1, 3):
+        # the planner alone in two processes, next to the batch rows (order as for them)
+        for w in (1, 2, 4, 5, 3) if r % 2 == 0 else (5, 4, 2, 1, 3):
+            if w in (4, 5):
+                ceil[w == 4].append(ceiling(goals, with_start_up=w == 4))
+                continue
             c0 = cpu_ticks()
             t0 = time.perf_counter()
             if w == 3:
@@ -126,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     speed_of_medians = t1 / t2
     per_round = sorted(a / b for a, b in zip(times[1], times[2], strict=True))
     ctl = statistics.median(controls)
+    c_in = statistics.median(a / b for a, b in zip(times[1], ceil[True], strict=True))
+    c_ex = statistics.median(a / b for a, b in zip(times[1], ceil[False], strict=True))
+    of_ceiling = statistics.median(c / b for b, c in zip(times[2], ceil[True], strict=True))
     eff = statistics.median(b / (2 * t) for b, t in zip(busy[2], times[2], strict=True))
     slow = statistics.median(busy[2]) / statistics.median(busy[1])
     ok = sum(1 for line in (ref or []) if line.startswith("{"))
@@ -153,6 +206,16 @@ def main(argv: list[str] | None = None) -> int:
             f"| 2 | {t2:.2f} | {', '.join(f'{t:.2f}' for t in times[2])} | **{speed:.2f}** |",
             f"| 1, with the helper thread (threads=2) | {t3:.2f} | {', '.join(f'{t:.2f}' for t in times[3])} "
             f"| {t1 / t3:.2f} |",
+            f"| ceiling: the planner alone in 2 processes, start-up included | {statistics.median(ceil[True]):.2f} | "
+            f"{', '.join(f'{t:.2f}' for t in ceil[True])} | {c_in:.2f} |",
+            f"| ceiling, start-up excluded | {statistics.median(ceil[False]):.2f} | "
+            f"{', '.join(f'{t:.2f}' for t in ceil[False])} | {c_ex:.2f} |",
+            "",
+            "Ceiling: the same goals in the same order planned by two forked processes that take them "
+            "from a shared counter and drop the plans: none of the batch's machinery (no results sent "
+            "back, no crash bookkeeping), the host's two vCPUs as they are in that round. The batch "
+            f"takes {100 * of_ceiling:.0f} % of the speed-up of the ceiling with start-up (median of the rounds' "
+            "ratios); what the batch misses of 2.00 beyond that is the host's.",
             "",
             f"Control (the same pure-Python loop, 1 process vs 2 at once, start-up excluded): {ctl:.2f}x "
             f"(runs {', '.join(f'{c:.2f}' for c in controls)}); the batch reaches "

@@ -414,3 +414,55 @@ def test_goals_go_out_farthest_first() -> None:
     assert _longest_first(tasks, None) == [3, 1, 5, 0, 2, 4]
     assert _longest_first(tasks, (2.0, 0.0, 0.0, 0.19, 0.19)) == [3, 0, 5, 1, 2, 4]
     assert _longest_first(tasks, np.array([2.0, 0.0, 0.0, 0.19, 0.19])) == [3, 0, 5, 1, 2, 4]
+
+
+def test_finished_workers_exit_in_the_background_and_are_reaped() -> None:
+    """A batch returns once every result is in, without waiting for its workers' exits; the next
+    batch (or the interpreter's exit) joins them, so no worker is left behind."""
+    from pivotgait import batch
+
+    batch._reap()
+    plan_many(GOALS[:3], workers=2, k_max=6)
+    first = [proc for _, proc in batch._EXITING]
+    assert len(first) == 2 and all(owner == os.getpid() for owner, _ in batch._EXITING)
+    plan_many(GOALS[:3], workers=2, k_max=6)
+    assert all(proc.exitcode == 0 for proc in first)  # joined by the second batch
+    assert not any(proc in first for _, proc in batch._EXITING)
+    second = [proc for _, proc in batch._EXITING]
+    batch._reap()
+    assert not batch._EXITING and all(proc.exitcode == 0 for proc in second)
+
+
+def test_reap_leaves_the_processes_of_another_parent_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A forked child inherits the list of exiting workers; it must not join its parent's
+    children (multiprocessing refuses to), only drop them."""
+    from pivotgait import batch
+
+    class NotMine:
+        def join(self, timeout: float | None = None) -> None:
+            raise AssertionError("joined a process of another parent")
+
+    monkeypatch.setattr(batch, "_EXITING", [(os.getpid() + 1, NotMine())])
+    batch._reap()
+    assert batch._EXITING == []
+
+
+def test_a_failed_batch_stops_its_workers_before_it_raises() -> None:
+    """When the caller stops a batch midway (here by leaving the generator), its workers are
+    ended at once, not left to exit in the background."""
+    from pivotgait import batch
+
+    batch._reap()
+    tasks = [(g, None) for g in GOALS * 4]
+    it = batch._iter_local(tasks, 2, crashy.plan_slowly, {"k_max": 6})
+    next(it)
+    procs = [proc for proc in _children_of_this_process()]
+    it.close()  # GeneratorExit inside: the not-ok path
+    assert batch._EXITING == []
+    assert procs and all(not p.is_alive() for p in procs)
+
+
+def _children_of_this_process() -> list[Any]:
+    import multiprocessing as mp
+
+    return list(mp.active_children())

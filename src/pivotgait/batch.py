@@ -35,6 +35,7 @@ needs the ``[dask]`` extra; it is imported only when asked for.
 from __future__ import annotations
 
 import array
+import atexit
 import contextlib
 import csv
 import inspect
@@ -417,6 +418,7 @@ def _iter_local(
             f"workers = {workers}: local worker processes need a POSIX system (Linux, macOS); "
             "valid here: workers=1, or a Dask scheduler"
         )
+    _reap()
     ctx = _context()
     n = len(tasks)
     order = range(n) if in_order else _longest_first(tasks, kwargs.get("start"))
@@ -493,8 +495,35 @@ def _iter_local(
     finally:
         pipe.close()  # every worker reads end-of-file and exits, side by side
         for w in pool.values():
-            w.stop(force=not ok_exit)
+            if ok_exit:  # every result is in: it exits while the caller goes on
+                w.conn.close()
+                _EXITING.append((os.getpid(), w.proc))
+            else:
+                w.stop(force=True)
         pipe.release()
+
+
+_EXITING: list[tuple[int, Any]] = []
+"""``(pid of the parent, process)`` of the workers of finished batches, still exiting (an exit
+takes 3-6 ms, measured): joined at the start of the next batch and at interpreter exit, so that
+no batch waits for the exits of its own workers."""
+
+
+def _reap(*, timeout_s: float = 5.0) -> None:
+    """Join the workers of finished batches; kill any that has not exited within ``timeout_s``
+    [s]. A forked child that inherited the list drops it: those processes are not its own."""
+    me = os.getpid()
+    while _EXITING:
+        owner, proc = _EXITING.pop()
+        if owner != me:
+            continue
+        proc.join(timeout=timeout_s)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+
+
+atexit.register(_reap)
 
 
 def _dask_client(scheduler: Any) -> tuple[Any, bool]:
