@@ -26,6 +26,7 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import datetime as dt  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
@@ -90,10 +91,8 @@ def _ceiling_worker(goals: list[Any], order: list[int], nxt: Any, lock: Any, go:
             nxt.value = i + 1
         if i >= len(order):
             break
-        try:
+        with contextlib.suppress(pivotgait.PivotgaitError):
             pivotgait.plan(goals[order[i]], start=START, threads=1)
-        except pivotgait.PivotgaitError:
-            pass
     out.put((t0, time.perf_counter()))
 
 
