@@ -207,14 +207,17 @@ def main(argv: list[str] | None = None) -> int:
             f"| {t1 / t3:.2f} |",
             f"| ceiling: the planner alone in 2 processes, start-up included | {statistics.median(ceil[True]):.2f} | "
             f"{', '.join(f'{t:.2f}' for t in ceil[True])} | {c_in:.2f} |",
-            f"| ceiling, start-up excluded | {statistics.median(ceil[False]):.2f} | "
+            f"| ceiling, its processes up and idle for 0.3 s before the clock starts | {statistics.median(ceil[False]):.2f} | "
             f"{', '.join(f'{t:.2f}' for t in ceil[False])} | {c_ex:.2f} |",
             "",
             "Ceiling: the same goals in the same order planned by two forked processes that take them "
             "from a shared counter and drop the plans: none of the batch's machinery (no results sent "
             "back, no crash bookkeeping), the host's two vCPUs as they are in that round. The batch "
             f"takes {100 * of_ceiling:.0f} % of the speed-up of the ceiling with start-up (median of the rounds' "
-            "ratios); what the batch misses of 2.00 beyond that is the host's.",
+            "ratios); what the batch misses of 2.00 beyond that is the host's. The second ceiling row "
+            "leaves out the start-up, but its processes also start after 0.3 s of idle vCPUs, and on "
+            "this host a run after an idle spell is faster: it is not a bound a batch that starts "
+            "at once can reach.",
             "",
             f"Control (the same pure-Python loop, 1 process vs 2 at once, start-up excluded): {ctl:.2f}x "
             f"(runs {', '.join(f'{c:.2f}' for c in controls)}); the batch reaches "
