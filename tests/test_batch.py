@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing as mp
 import os
 import signal
 import subprocess
@@ -447,7 +448,7 @@ def test_reap_leaves_the_processes_of_another_parent_alone(monkeypatch: pytest.M
     assert batch._EXITING == []
 
 
-def test_a_failed_batch_stops_its_workers_before_it_raises() -> None:
+def test_a_batch_stopped_midway_ends_its_workers_at_once() -> None:
     """When the caller stops a batch midway (here by leaving the generator), its workers are
     ended at once, not left to exit in the background."""
     from pivotgait import batch
@@ -456,13 +457,8 @@ def test_a_failed_batch_stops_its_workers_before_it_raises() -> None:
     tasks = [(g, None) for g in GOALS * 4]
     it = batch._iter_local(tasks, 2, crashy.plan_slowly, {"k_max": 6})
     next(it)
-    procs = [proc for proc in _children_of_this_process()]
+    procs = mp.active_children()
     it.close()  # GeneratorExit inside: the not-ok path
     assert batch._EXITING == []
     assert procs and all(not p.is_alive() for p in procs)
 
-
-def _children_of_this_process() -> list[Any]:
-    import multiprocessing as mp
-
-    return list(mp.active_children())

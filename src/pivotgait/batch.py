@@ -24,9 +24,10 @@ shared pipe of tokens (for :func:`plan_many` the farthest goals first; for
 while they plan; each reads its token straight into shared memory, so the parent
 always knows which goal a dead worker was planning, and the goals it had planned
 but not sent yet are planned again. A worker sends what it has planned every
-:data:`_FLUSH_S` and when the goals run out. As with any ``spawn``-based pool, a
-script that calls :func:`plan_many` with ``workers > 1`` must guard its entry point
-with ``if __name__ == "__main__":``.
+:data:`_FLUSH_S` and when the goals run out; once every result is in, the batch returns and
+its workers exit in the background (the next batch, or the interpreter's exit, joins them).
+As with any ``spawn``-based pool, a script that calls :func:`plan_many` with
+``workers > 1`` must guard its entry point with ``if __name__ == "__main__":``.
 
 The Dask backend (``scheduler="tcp://host:port"`` or a ``distributed.Client``)
 needs the ``[dask]`` extra; it is imported only when asked for.
@@ -303,9 +304,8 @@ class _Worker:
         child.close()
         self.delivered = False  # sent a result, or died on a goal
 
-    def stop(self, *, force: bool) -> None:
-        if not force:
-            self.proc.join(timeout=5)
+    def stop(self) -> None:
+        """End the process now (it died, or the batch was stopped midway)."""
         if self.proc.is_alive():
             self.proc.terminate()
             self.proc.join(timeout=5)
@@ -480,7 +480,7 @@ def _iter_local(
                 lost = [int(p) for p in np.flatnonzero(claims == w.wid) if not received[p]]
                 pipe.backlog.extendleft(reversed(lost))
                 fruitless = 0 if w.delivered or lost else fruitless + 1
-                w.stop(force=True)
+                w.stop()
                 del pool[w.wid]
                 if remaining and len(pool) < workers and fruitless < _FRUITLESS:
                     start()
@@ -499,7 +499,7 @@ def _iter_local(
                 w.conn.close()
                 _EXITING.append((os.getpid(), w.proc))
             else:
-                w.stop(force=True)
+                w.stop()
         pipe.release()
 
 
