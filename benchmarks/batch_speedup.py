@@ -29,7 +29,6 @@ import argparse  # noqa: E402
 import contextlib  # noqa: E402
 import datetime as dt  # noqa: E402
 import json  # noqa: E402
-import math  # noqa: E402
 import multiprocessing as mp  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
@@ -44,6 +43,7 @@ sys.path.insert(0, str(HERE))
 from run import START, cpu_ticks, machine, make_goals  # noqa: E402
 
 import pivotgait  # noqa: E402
+from pivotgait.batch import _longest_first  # noqa: E402
 
 
 def _spin(n: int) -> int:
@@ -102,7 +102,7 @@ def ceiling(goals: list[Any], *, with_start_up: bool) -> float:
     counter and drop the plans (nothing travels back). ``with_start_up=False`` starts the clock
     when both processes are up and waiting; ``True`` when the first is created, as the batch's
     own figure does. No batch on this machine can be faster than this, at this moment."""
-    order = sorted(range(len(goals)), key=lambda i: -math.hypot(goals[i][0] - START[0], goals[i][1] - START[1]))
+    order = _longest_first([(g, None) for g in goals], START)  # the batch's own order
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     t00 = time.perf_counter()
     go, lock, out = ctx.Event(), ctx.Lock(), ctx.Queue()
