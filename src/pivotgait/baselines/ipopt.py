@@ -42,10 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import Problem, Solution
+from ._result import FEAS_TOL, solution
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["BUILD_SECONDS", "IPOPT_OPTIONS", "evaluate", "solve"]
+__all__ = ["BUILD_SECONDS", "FEAS_TOL", "IPOPT_OPTIONS", "evaluate", "solve"]
 
 _EPS_ABS = 1e-4
 """Smoothing of ``|.|`` in the projected half-extents, as in :mod:`pivotgait.limits` [-]."""
@@ -61,8 +62,6 @@ IPOPT_OPTIONS: dict[str, Any] = {
 }
 """IPOPT settings: defaults except the print level, tight tolerances and an iteration cap."""
 
-FEAS_TOL = 1e-7
-"""Largest goal residual [m, rad] and limit violation [m, rad] of a successful solve."""
 
 BUILD_SECONDS: list[float] = [0.0]
 """Wall time spent building CasADi solvers so far [s] (one mutable cell)."""
@@ -301,21 +300,5 @@ def solve(prob: Problem, z0: FloatArray, *, max_iter: int | None = None) -> Solu
     out = solver(x0=x0, p=_params(prob), lbx=b.lbx, ubx=b.ubx, lbg=b.lbg, ubg=b.ubg)
     stats = solver.stats()
     z = np.asarray(out["x"], dtype=float).ravel()
-    return _solution(prob, z, str(stats.get("return_status", "")), int(stats.get("iter_count", 0)))
-
-
-def _solution(prob: Problem, z: FloatArray, status: str, iterations: int) -> Solution:
-    viol = prob.violations(z)
-    ok = (
-        viol["goal"] <= FEAS_TOL
-        and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
-    )
-    return Solution(
-        problem=prob,
-        z=z,
-        success=bool(ok),
-        status="solved" if ok else (status or "failed"),
-        iterations=iterations,
-        goal_error=viol["goal"],
-        objective=prob.objective_value(z)[0],
-    )
+    status = str(stats.get("return_status", "")) or "failed"
+    return solution(prob, z, failed_status=status, iterations=int(stats.get("iter_count", 0)))

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import Problem, Solution
+from ._result import FEAS_TOL, solution
 
 FloatArray = NDArray[np.float64]
 
@@ -29,9 +30,6 @@ __all__ = ["FEAS_TOL", "SLSQP_OPTIONS", "solve"]
 
 SLSQP_OPTIONS: dict[str, Any] = {"maxiter": 200, "ftol": 1e-10}
 """``scipy.optimize.minimize`` options: an iteration cap and a tight objective tolerance."""
-
-FEAS_TOL = 1e-7
-"""Largest goal residual [m, rad] and limit violation [m, rad] of a successful solve."""
 
 
 def solve(prob: Problem, z0: FloatArray, *, options: dict[str, Any] | None = None) -> Solution:
@@ -83,17 +81,6 @@ def solve(prob: Problem, z0: FloatArray, *, options: dict[str, Any] | None = Non
         options=dict(options or SLSQP_OPTIONS),
     )
     z = np.clip(np.asarray(res.x, dtype=float), prob.lb, prob.ub)
-    viol = prob.violations(z)
-    ok = (
-        viol["goal"] <= FEAS_TOL
-        and max(viol["clearance"], viol["linear"], viol["bounds"]) <= FEAS_TOL
-    )
-    return Solution(
-        problem=prob,
-        z=z,
-        success=bool(ok),
-        status="solved" if ok else f"slsqp: {res.message}",
-        iterations=int(res.get("nit", 0)),
-        goal_error=viol["goal"],
-        objective=prob.objective_value(z)[0],
+    return solution(
+        prob, z, failed_status=f"slsqp: {res.message}", iterations=int(res.get("nit", 0))
     )
