@@ -33,9 +33,9 @@ run() {  # run NAME COMMAND...: time one step, log its output, report its exit c
   local start=$SECONDS
   "$@" >"$work/$name.log" 2>&1
   local rc=$?
-  echo "$name: rc $rc in $((SECONDS - start)) s (its test summaries and last line:)"
-  { grep -E '^=+ .*(passed|failed|error).* =+$|^[0-9]+ passed|^free disk|^compiled kernels|^Success|^All checks' \
-      "$work/$name.log"; tail -n 1 "$work/$name.log"; } | sed 's/^/    /'
+  echo "$name: rc $rc in $((SECONDS - start)) s (its summary lines:)"
+  grep -E '^=+ .*(passed|failed|error).* =+$|^[0-9]+ passed|^free disk|^compiled kernels|^Success: |^All checks|^Found [0-9]+ error|^demo written|rror' \
+    "$work/$name.log" | tail -n 12 | sed 's/^/    /'
   [ "$rc" = 0 ] || status=1
 }
 
