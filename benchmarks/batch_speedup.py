@@ -141,10 +141,11 @@ def main(argv: list[str] | None = None) -> int:
     ref: list[str] | None = None
     for r in range(args.repeats):
         controls.append(control())
-        # 1 and 2 in turns first; the helper-thread row last: plans run right after a run with
-        # the helper were slower for a while (6 % in one process, 15 % in forked workers,
-        # measured), so it must follow neither more often than the other
-        # the planner alone in two processes, next to the batch rows (order as for them)
+        # rows: 1 and 2 workers; 4 and 5 the ceiling with and without start-up; 3 one worker
+        # with the helper thread. 1 and 2 go first in turns, the ceiling next to them in the
+        # same turns, the helper-thread row last: plans run right after a run with the helper
+        # were slower for a while (6 % in one process, 15 % in forked workers, measured), so it
+        # must follow no row more often than another
         for w in (1, 2, 4, 5, 3) if r % 2 == 0 else (5, 4, 2, 1, 3):
             if w in (4, 5):
                 ceil[w == 4].append(ceiling(goals, with_start_up=w == 4))

@@ -120,8 +120,6 @@ def test_a_crash_among_results_not_sent_yet_is_found(kill_at: tuple[int, ...]) -
 def test_spawned_workers_equal_sequential(monkeypatch: pytest.MonkeyPatch) -> None:
     """Where workers cannot be forked (other threads, other platforms) they are spawned: the
     same plans, and a crash is still pinned on its goal."""
-    import multiprocessing as mp
-
     from pivotgait import batch
 
     monkeypatch.setattr(batch, "_context", lambda: mp.get_context("spawn"))
