@@ -6,9 +6,17 @@ three times are taken from the change:
 
 * ``plan``: the planner's own time (``Plan.time_ms``);
 * ``server``: the plan drawn on the server (soles, numbers, bodies and panel sent);
-* ``browser``: the panel in headless Chromium shows the new plan's number (the
-  websocket round and the page's update included), timed in the page by a
-  MutationObserver armed just before the change.
+* ``page``: the page has applied the new plan: the panel in headless Chromium shows the new
+  plan's number, timed in the page by a MutationObserver armed just before the change (the
+  server sends the plan's nodes and its panel in one atomic bundle, so the panel changes
+  when the page's scene holds the new plan; the websocket round included);
+* ``frame``: the frame after that one has been rendered (two animation frames after the
+  panel changed), which on this machine is software WebGL (SwiftShader, no GPU);
+* ``render``: for scale, the longest frame interval after a change of nothing but one small
+  marker: what one frame costs this page's software renderer at this size.
+
+Before each goal the benchmark waits until the page is quiet (its frames back to the
+display's rate), as a user looking at a plan before dragging again.
 
 Then a drag: 60 goal updates at 60 Hz along a line; it reports how many plans ran (the
 worker drops stale requests) and the time from the last update to its plan drawn.
@@ -38,7 +46,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from support.browser import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
+from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS  # noqa: E402
 
 SCENE = ROOT / "examples" / "scenes" / "doorway.toml"
 
@@ -72,17 +80,30 @@ def stats(values: list[float]) -> str:
 
 ARM = """text => {
   window.__seen = null;
+  window.__frame = null;
   const t0 = performance.now();
   const check = () => {
     if (window.__seen === null && document.body.innerText.includes(text)) {
       window.__seen = performance.now() - t0;
       window.__obs.disconnect();
+      requestAnimationFrame(() => requestAnimationFrame(() => { window.__frame = performance.now() - t0; }));
     }
   };
   if (window.__obs) window.__obs.disconnect();
   window.__obs = new MutationObserver(check);
   window.__obs.observe(document.body, {subtree: true, childList: true, characterData: true});
 }"""
+
+LONGEST_FRAME = """() => new Promise(done => {
+  const t = [performance.now()];
+  const tick = () => {
+    t.push(performance.now());
+    if (t.length < 8) requestAnimationFrame(tick);
+    else done(Math.max(...t.slice(1).map((v, i) => v - t[i])));
+  };
+  requestAnimationFrame(tick);
+})"""
+"""The longest of the next seven frame intervals [ms] (the one that rendered a change)."""
 
 
 def main() -> int:
@@ -121,9 +142,15 @@ def main() -> int:
     viewer.wait_drawn(warm or 1, timeout_s=60)
     viewer.wait_walk(timeout_s=60)
     rows = []
-    plan_ms, server_ms, browser_ms = [], [], []
+    plan_ms, server_ms, browser_ms, frame_ms, render_ms = [], [], [], [], []
     failed = 0
+    marker = viewer.server.scene.add_icosphere("/bench/marker", radius=0.01, color=(0, 0, 0), position=(5, 5, 0))
     for g in goals(args.goals):
+        if page is not None:
+            page.evaluate(QUIET_JS)
+            marker.position = (5.0, 5.0 + 0.01 * len(rows), 0.0)
+            render_ms.append(float(page.evaluate(LONGEST_FRAME)))
+            page.evaluate(QUIET_JS)
         if page is not None:  # the next request's number, shown when its plan is drawn
             page.evaluate(ARM, f"plan #{viewer._planner.last_seq + 1}:")
         t0 = time.perf_counter()
@@ -131,19 +158,20 @@ def main() -> int:
         assert seq is not None
         outcome = viewer.wait_drawn(seq, timeout_s=60)
         t_server = (time.perf_counter() - t0) * 1e3
-        t_browser = math.nan
+        t_browser = t_frame = math.nan
         if page is not None and outcome.error is None:
-            page.wait_for_function("() => window.__seen !== null", timeout=60_000)
-            t_browser = float(page.evaluate("() => window.__seen"))
+            page.wait_for_function("() => window.__frame !== null", timeout=60_000)
+            t_browser, t_frame = (float(v) for v in page.evaluate("() => [window.__seen, window.__frame]"))
         if outcome.error is None:
             plan_ms.append(outcome.result.time_ms)
             server_ms.append(t_server)
             if page is not None:
                 browser_ms.append(t_browser)
-            rows.append((g, outcome.result.sow, outcome.result.time_ms, t_server, t_browser))
+                frame_ms.append(t_frame)
+            rows.append((g, outcome.result.sow, outcome.result.time_ms, t_server, t_browser, t_frame))
         else:
             failed += 1
-            rows.append((g, None, math.nan, t_server, t_browser))
+            rows.append((g, None, math.nan, t_server, t_browser, t_frame))
         viewer.wait_walk(timeout_s=60)  # the next goal starts from a quiet viewer
 
     # a drag: 60 updates at 60 Hz
@@ -172,22 +200,27 @@ def main() -> int:
         "|---|---|---|---|",
         f"| plan (Plan.time_ms) | {stats(plan_ms)} |",
         f"| drawn on the server | {stats(server_ms)} |",
-        f"| shown in the browser | {stats(browser_ms)} |",
+        f"| applied in the page (panel and scene) | {stats(browser_ms)} |",
+        f"| next frame rendered (software WebGL) | {stats(frame_ms)} |",
+        f"| for scale: one frame after a one-marker change | {stats(render_ms)} |",
         "",
         f"infeasible goals: {failed} of {len(rows)}.",
         "",
-        "The browser column is mostly the page's own work under software WebGL on CPUs shared with "
-        "the planner (and, here, other jobs): the server has drawn the plan long before.",
+        "The page applies the plan within the first rows; the frame rows add the rendering of this "
+        "1280 x 800 page by a software rasteriser (SwiftShader: this machine has no GPU), whose "
+        "cost the last row gives for a change of nothing but one marker.",
         "",
         f"drag: 60 goal updates at 60 Hz; last update -> its plan drawn: {drag_ms:.0f} ms; "
         f"plans run during the drag: {drag_runs} of 60 requests; "
         f"last plan {'ok' if out.error is None else 'failed: ' + str(out.error)}",
         "",
-        "| goal (x, y, heading) | SoW | plan [ms] | server [ms] | browser [ms] |",
-        "|---|---|---|---|---|",
+        "| goal (x, y, heading) | SoW | plan [ms] | server [ms] | page [ms] | frame [ms] |",
+        "|---|---|---|---|---|---|",
     ]
-    for g, sow, p, ts, tb in rows:
-        lines.append(f"| {g} | {sow if sow is not None else 'infeasible'} | {p:.0f} | {ts:.0f} | {tb:.0f} |")
+    for g, sow, p, ts, tb, tf in rows:
+        lines.append(
+            f"| {g} | {sow if sow is not None else 'infeasible'} | {p:.0f} | {ts:.0f} | {tb:.0f} | {tf:.0f} |"
+        )
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from support.browser import CHROMIUM, CHROMIUM_ARGS
+from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS
 
 _missing = [m for m in ("viser", "playwright") if importlib.util.find_spec(m) is None]
 if _missing:
@@ -117,6 +117,7 @@ def drag_red_arrow(page, *, columns: slice, dx: int, dy: int) -> None:
     def red(im):
         return np.abs(im - np.asarray(GIZMO_X_RGB)).max(axis=2) <= 20
 
+    page.evaluate(QUIET_JS)  # the page has drawn the gizmo where the server put it
     img = shot_until(page, lambda im: red(im)[:, columns].sum() > 20)
     ys, xs = np.nonzero(red(img)[:, columns])
     assert len(xs) > 20, "the gizmo is not on screen"
@@ -129,7 +130,7 @@ def drag_red_arrow(page, *, columns: slice, dx: int, dy: int) -> None:
     page.wait_for_timeout(500)
     for i in range(1, 16):
         page.mouse.move(x0 + dx * i / 15, y0 + dy * i / 15)
-        page.wait_for_timeout(100)
+        page.wait_for_timeout(150)
     page.mouse.up()
 
 
@@ -236,6 +237,34 @@ def test_planner_options_of_the_panel_replan(page, viewer):
         handle.value = value
     outcome = viewer.wait_drawn(viewer._planner.last_seq, timeout_s=WAIT_S)
     assert outcome.error is None and outcome.result.robot.name == "hrp2"
+
+
+def test_a_new_plan_changes_the_drawn_nodes_in_place(viewer):
+    """A shorter plan after a longer one: the same nodes, holding exactly the new soles, and the
+    numbers past its last step hidden."""
+    from pivotgait.model.footsteps import sole_corners
+
+    _, long_plan = go(viewer, 0.0, 2.6, math.pi / 2)
+    nodes = dict(viewer.drawing._nodes)
+    labels = list(viewer.drawing._labels)
+    _, short = go(viewer, 0.3, 0.5, math.pi / 2)
+    assert long_plan.error is None and short.error is None
+    swings = short.result.footsteps[2:]
+    assert len(swings) < len(long_plan.result.footsteps[2:])
+    assert viewer.drawing._nodes["left"] is nodes["left"] and viewer.drawing._nodes["bodies"] is nodes["bodies"]
+    robot = short.result.robot
+    want = np.vstack([
+        sole_corners(f.x, f.y, f.yaw, length_m=robot.sole_length_m, width_m=robot.sole_width_m)
+        for f in swings
+        if f.side == "left"
+    ])
+    np.testing.assert_allclose(np.asarray(nodes["left"].vertices)[:, :2], want, atol=1e-6)
+    assert len(nodes["left"].faces) == 2 * len(want) // 4
+    assert viewer.drawing._labels[: len(labels)] == labels
+    shown = [label.visible for label in viewer.drawing._labels]
+    assert shown[: len(swings)] == [True] * len(swings) and not any(shown[len(swings) :])
+    for label, f in zip(viewer.drawing._labels, swings, strict=False):
+        assert tuple(label.position[:2]) == pytest.approx((f.x, f.y))
 
 
 def test_dragging_coalesces_requests(viewer):

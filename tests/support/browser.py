@@ -16,3 +16,16 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 """Launch flags: no sandbox (root in CI), software rendering, no background connections."""
+
+QUIET_JS = """() => new Promise(done => {
+  let last = performance.now(), quick = 0;
+  const tick = () => {
+    const now = performance.now();
+    quick = now - last < 25 ? quick + 1 : 0;
+    last = now;
+    if (quick >= 5) done(); else requestAnimationFrame(tick);
+  };
+  requestAnimationFrame(tick);
+})"""
+"""A page function that resolves when five frames in a row came at the display's rate (the
+page has rendered what it was sent and is quiet)."""

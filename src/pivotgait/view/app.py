@@ -263,12 +263,13 @@ class Viewer:
     def _on_plan(self, outcome: Outcome) -> None:
         seq = outcome.request.seq
         with self.lock:
-            if outcome.error is not None:
-                kind = "infeasible" if isinstance(outcome.error, InfeasibleError) else "cannot plan"
-                self._fail(f"{kind}: {outcome.error}", seq=seq)
-            else:
-                self.show(PlanView.of_plan(outcome.result), seq=seq)
-                self._patterner.submit(seq, self.view)
+            with self.server.atomic():  # the page applies the whole plan at once
+                if outcome.error is not None:
+                    kind = "infeasible" if isinstance(outcome.error, InfeasibleError) else "cannot plan"
+                    self._fail(f"{kind}: {outcome.error}", seq=seq)
+                else:
+                    self.show(PlanView.of_plan(outcome.result), seq=seq)
+                    self._patterner.submit(seq, self.view)
             self.server.flush()
         with self._drawn:
             self.plans_run += 1
@@ -299,7 +300,7 @@ class Viewer:
         return walking_pattern(view.footsteps, robot=view.robot)
 
     def _on_pattern(self, outcome: Outcome) -> None:
-        with self.lock:
+        with self.lock, self.server.atomic():
             if outcome.result is _SKIPPED or self.view is not outcome.request.args[1]:
                 return  # a newer plan is on its way; its own pattern follows
             pattern = outcome.result

@@ -31,6 +31,7 @@ __all__ = [
     "STALE_RGB",
     "PlanDrawing",
     "PlanView",
+    "com_segments",
     "draw_com_path",
     "draw_obstacle",
     "draw_plan",
@@ -240,100 +241,159 @@ def draw_start(api: Any, steps: Sequence[Footstep], robot: Robot) -> None:
 
 
 class PlanDrawing:
-    """The nodes of the plan under ``/plan``: soles, step numbers, bodies, CoM path."""
+    """The nodes of the plan under ``/plan``: soles, step numbers, bodies, CoM path.
+
+    The nodes are made once and then changed in place (new vertices, points, positions):
+    a page builds a node's geometry and material when the node is new, which costs a
+    software-rendered page far more than new vertices do. The step numbers are a pool of
+    labels, label ``i`` always showing ``i + 1``, so that a new plan only moves them.
+    """
 
     def __init__(self, api: Any) -> None:
         self._api = api
-        self._labels: dict[int, Any] = {}
+        self._labels: list[Any] = []
+        self._labels_shown = 0
         self._com: Any = None
         self._com_xyz: FloatArray | None = None
         self._nodes: dict[str, Any] = {}
+        self._filled: dict[str, bool] = {}
+        """Whether a node has something to show (a side without steps has not)."""
         self._visible = True
 
     def set_visible(self, visible: bool) -> None:
         """Show or hide every node of the plan (new plans follow the setting)."""
         self._visible = visible
-        for node in [*self._nodes.values(), *self._labels.values(), self._com]:
+        for name, node in self._nodes.items():
+            node.visible = visible and self._filled.get(name, False)
+        for node in self._labels[: self._labels_shown]:
+            node.visible = visible
+        if self._com is not None and self._com_xyz is not None:
+            self._com.visible = visible
+
+    def _soles(
+        self, side: str, steps: Sequence[Footstep], robot: Robot, rgb: tuple[int, int, int], *, stale: bool
+    ) -> None:
+        verts, faces = _soles_mesh(steps, robot, SOLE_Z_M)
+        filled = self._filled[side] = len(faces) > 0
+        node = self._nodes.get(side)
+        if not filled:  # nothing of this side: hide the node (a new one is a hidden triangle)
+            if node is None:
+                self._nodes[side] = self._api.add_mesh_simple(
+                    f"/plan/{side}", np.zeros((3, 3)), np.array([[0, 1, 2]], dtype=np.uint32), visible=False
+                )
+            else:
+                node.visible = False
+            return
+        color = STALE_RGB if stale else rgb
+        opacity = 0.55 if stale else None
+        if node is None or node.material != "toon3":
             if node is not None:
-                node.visible = visible
+                node.remove()
+            self._nodes[side] = self._api.add_mesh_simple(
+                f"/plan/{side}",
+                verts,
+                faces,
+                color=color,
+                side="double",
+                opacity=opacity,
+                material="toon3",
+                receive_shadow=False,
+                cast_shadow=False,
+                visible=self._visible,
+            )
+            return
+        node.vertices = verts
+        node.faces = faces
+        node.color = color
+        node.opacity = opacity
+        node.visible = self._visible
 
     def draw(self, view: PlanView, *, stale: bool = False, numbers: bool = True) -> None:
         """Draw (or redraw) a plan; ``stale`` greys it (the newest request failed)."""
         api, robot = self._api, view.robot
         swings = view.footsteps[2:]
         for side, rgb in (("left", LEFT_RGB), ("right", RIGHT_RGB)):
-            steps = [f for f in swings if f.side == side]
-            verts, faces = _soles_mesh(steps, robot, SOLE_Z_M)
-            if len(faces):
-                self._nodes[side] = api.add_mesh_simple(
-                    f"/plan/{side}",
-                    verts,
-                    faces,
-                    color=STALE_RGB if stale else rgb,
-                    side="double",
-                    opacity=0.55 if stale else None,
-                    material="toon3",
-                    receive_shadow=False,
-                    cast_shadow=False,
-                    visible=self._visible,
-                )
-            else:
-                self._nodes[side] = api.add_mesh_simple(
-                    f"/plan/{side}", np.zeros((3, 3)), np.zeros((1, 3), dtype=np.uint32), visible=False
-                )
-        stances = view.footsteps
+            self._soles(side, [f for f in swings if f.side == side], robot, rgb, stale=stale)
         rings = [
             np.asarray(
                 body_rectangle(
                     a, b, body_width_m=robot.body_width_m, body_depth_m=robot.body_depth_m
                 ).exterior.coords[:-1]
             )
-            for a, b in itertools.pairwise(stances)
+            for a, b in itertools.pairwise(view.footsteps)
         ]
         segs = _outline_segments(rings, SOLE_Z_M)
-        if len(segs):
+        color = STALE_RGB if stale else BODY_RGB
+        bodies = self._nodes.get("bodies")
+        filled = self._filled["bodies"] = len(segs) > 0
+        if bodies is None:
             self._nodes["bodies"] = api.add_line_segments(
                 "/plan/bodies",
-                segs,
-                colors=STALE_RGB if stale else BODY_RGB,
+                segs if filled else np.zeros((1, 2, 3)),
+                colors=color,
                 thickness=0.006,
-                visible=self._visible,
+                visible=self._visible and filled,
             )
-        wanted = range(len(swings)) if numbers else range(0)
-        for i in wanted:
-            f = swings[i]
-            self._labels[i] = api.add_label(
-                f"/plan/steps/{i}", str(i + 1), position=(f.x, f.y, 0.02), visible=self._visible
+        else:
+            if filled:
+                bodies.points = segs
+                bodies.colors = _colors(color, segs.shape)
+            bodies.visible = self._visible and filled
+        wanted = len(swings) if numbers else 0
+        while len(self._labels) < wanted:
+            i = len(self._labels)
+            self._labels.append(
+                api.add_label(f"/plan/steps/{i}", str(i + 1), position=(0.0, 0.0, 0.02), visible=False)
             )
-        for i in [j for j in self._labels if j not in wanted]:
-            self._labels.pop(i).remove()
+        for i, label in enumerate(self._labels):
+            if i < wanted:
+                f = swings[i]
+                label.position = (f.x, f.y, 0.02)
+                label.visible = self._visible
+            elif i < self._labels_shown:
+                label.visible = False
+        self._labels_shown = wanted
         if stale and self._com_xyz is not None:
-            self._com = draw_com_path(api, self._com_xyz, rgb=STALE_RGB)
-            self._com.visible = self._visible
+            self._com_points(self._com_xyz, STALE_RGB)
 
     def clear_com(self) -> None:
-        """Remove the CoM path (a new plan waits for its walking pattern)."""
+        """Hide the CoM path (a new plan waits for its walking pattern)."""
         if self._com is not None:
-            self._com.remove()
-            self._com = None
-            self._com_xyz = None
+            self._com.visible = False
+        self._com_xyz = None
 
     def draw_com(self, com_xyz: FloatArray) -> None:
         """Draw the CoM path ``(n, 3)`` [m] at its height."""
-        self.clear_com()
-        self._com = draw_com_path(self._api, com_xyz)
-        self._com.visible = self._visible
         self._com_xyz = np.asarray(com_xyz, dtype=float)
+        self._com_points(self._com_xyz, COM_RGB)
+
+    def _com_points(self, com_xyz: FloatArray, rgb: tuple[int, int, int]) -> None:
+        segs = com_segments(com_xyz)
+        if self._com is None:
+            self._com = draw_com_path(self._api, com_xyz, rgb=rgb)
+        else:
+            self._com.points = segs
+            self._com.colors = _colors(rgb, segs.shape)
+        self._com.visible = self._visible
+
+
+def _colors(rgb: tuple[int, int, int], shape: tuple[int, ...]) -> NDArray[np.uint8]:
+    """One colour per point of line segments of ``shape`` ``(m, 2, 3)``."""
+    return np.broadcast_to(np.asarray(rgb, dtype=np.uint8), shape).copy()
+
+
+def com_segments(com_xyz: FloatArray) -> FloatArray:
+    """The CoM path ``(n, 3)`` [m] as line segments ``(m, 2, 3)`` on the floor (every tenth sample)."""
+    pts = np.asarray(com_xyz, dtype=float)[::10].copy()
+    if len(pts) < 2:
+        pts = np.asarray(com_xyz, dtype=float)[[0, -1]].copy()
+    pts[:, 2] = 2 * SOLE_Z_M
+    return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
 def draw_com_path(api: Any, com_xyz: FloatArray, *, rgb: tuple[int, int, int] = COM_RGB) -> Any:
     """Draw the CoM path on the floor as line segments ``/plan/com`` (every tenth sample)."""
-    pts = np.asarray(com_xyz, dtype=float)[::10].copy()
-    pts[:, 2] = 2 * SOLE_Z_M
-    if len(pts) < 2:
-        pts = np.asarray(com_xyz, dtype=float)[[0, -1]]
-    segs = np.stack([pts[:-1], pts[1:]], axis=1)
-    return api.add_line_segments("/plan/com", segs, colors=rgb, thickness=0.012)
+    return api.add_line_segments("/plan/com", com_segments(com_xyz), colors=rgb, thickness=0.012)
 
 
 def draw_plan(api: Any, view: PlanView, *, stale: bool = False) -> PlanDrawing:

@@ -66,11 +66,16 @@ class WalkPlayer:
                 return
             verts, faces = _sole(robot.sole_length_m, robot.sole_width_m)
             for side, rgb in (("left", LEFT_RGB), ("right", RIGHT_RGB)):
-                self._nodes[side] = self._api.add_mesh_simple(
-                    f"/walk/{side}", verts, faces, color=tuple(int(c * 0.6) for c in rgb), side="double"
-                )
-            self._nodes["com"] = self._api.add_icosphere("/walk/com", radius=0.04, color=COM_RGB)
-            self._nodes["zmp"] = self._api.add_icosphere("/walk/zmp", radius=0.015, color=(20, 20, 20))
+                node = self._nodes.get(side)
+                if node is None:  # made once, then changed in place (a new node costs the page most)
+                    self._nodes[side] = self._api.add_mesh_simple(
+                        f"/walk/{side}", verts, faces, color=tuple(int(c * 0.6) for c in rgb), side="double"
+                    )
+                else:
+                    node.vertices = verts  # the robot's sole size
+            if "com" not in self._nodes:
+                self._nodes["com"] = self._api.add_icosphere("/walk/com", radius=0.04, color=COM_RGB)
+                self._nodes["zmp"] = self._api.add_icosphere("/walk/zmp", radius=0.015, color=(20, 20, 20))
             self._info.content = f"walk: {pattern.duration_s:.2f} s, {pattern.n} samples"
         self._slider.max = round(float(pattern.duration_s), 2)
         if float(self._slider.value) != 0.0:
