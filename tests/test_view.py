@@ -421,6 +421,16 @@ def test_walk_playback_moves_the_feet(page, viewer):
 
 
 # -- the server ----------------------------------------------------------------------
+def test_humanoid_checkbox_follows_the_sim_extra(viewer):
+    """Without the [sim] extra the humanoid box is off, disabled, and its hint names the extra."""
+    from pivotgait.view.humanoid import humanoid_available
+
+    box = viewer.panel.humanoid
+    assert box.disabled is (not humanoid_available())
+    if not humanoid_available():
+        assert box.value is False and "[sim" in box.hint
+
+
 def test_default_bind_is_loopback(viewer, capsys):
     assert viewer.host == "127.0.0.1"
     assert cli.build_parser().parse_args(["view"]).host == "127.0.0.1"

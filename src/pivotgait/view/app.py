@@ -4,8 +4,10 @@
 the scene being edited (:mod:`.editing`, wired by :mod:`.obstacle_ui`), the files
 (:mod:`.files`), and two workers
 (:mod:`.replanner`): one plans the newest request, one makes the newest plan's walking
-pattern (for the CoM path and the walk playback, :mod:`.playback`). Its methods are
-also the viewer's Python API (tests and the latency benchmark use them).
+pattern (for the CoM path and the walk playback, :mod:`.playback`), and with the
+``[sim]`` extra a third solves that pattern's whole-body IK on TALOS (the humanoid of
+the playback, :mod:`.humanoid`). Its methods are also the viewer's Python API (tests
+and the latency benchmark use them).
 
 The goal is given by the final left foot ``(x, y)`` [m] and the heading the robot faces
 there [rad]; the plan's goal angle is ``theta = heading - pi/2`` (the robot faces
@@ -31,6 +33,7 @@ from ..planning.planner import plan as plan_fn
 from .drawing import PlanDrawing, PlanView, draw_start, heading_of, place, yaw_quaternion
 from .editing import SceneModel
 from .files import FileActions
+from .humanoid import HumanoidDrawing, HumanoidMeshes, humanoid_available
 from .obstacle_ui import ObstacleEditor
 from .panel import Panel
 from .playback import WalkPlayer
@@ -110,12 +113,17 @@ class Viewer:
             plane_color=(245, 245, 240),
             plane_opacity=1.0,
         )
+        self._humanoid_ok = humanoid_available()
         self.panel = Panel(
-            self.server.gui, robot=self.robot_name, goal=goal, obstacles=list(model.obstacles)
+            self.server.gui,
+            robot=self.robot_name,
+            goal=goal,
+            obstacles=list(model.obstacles),
+            humanoid=self._humanoid_ok,
         )
         draw_start(api, start_footsteps(self.start), self.robot)
         self.drawing = PlanDrawing(api)
-        self.player = WalkPlayer(api, self.panel.time, self.panel.walk_info)
+        self.player = WalkPlayer(api, self.panel.time, self.panel.walk_info, atomic=self.server.atomic)
         self.goal_gizmo = api.add_transform_controls(
             "/goal",
             scale=0.45,
@@ -129,6 +137,7 @@ class Viewer:
         self.files = FileActions(self)
         self._planner = Replanner(self._plan, self._on_plan, name="planner")
         self._patterner = Replanner(self._pattern, self._on_pattern, name="pattern")
+        self._ik = Replanner(self._solve_humanoid, self._on_humanoid, name="humanoid")
         self._wire()
         mid = ((goal[0] + self.start[0]) / 2, (goal[1] + self.start[1]) / 2)
         span = max(2.0, math.hypot(goal[0] - self.start[0], goal[1] - self.start[1]))
@@ -182,10 +191,11 @@ class Viewer:
             return self._outcomes.get(seq) or self._outcomes[self._drawn_seq]
 
     def wait_walk(self, *, timeout_s: float = 30.0) -> Any:
-        """Wait until the newest plan's walking pattern is shown; returns it (None if none)."""
+        """Wait until the newest plan's walking pattern (and its humanoid) is shown; returns it
+        (None if none)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if self._planner.idle() and self._patterner.idle():
+            if self._planner.idle() and self._patterner.idle() and self._ik.idle():
                 return self.player.pattern
             time.sleep(0.02)
         raise TimeoutError(f"walk not ready within {timeout_s} s")
@@ -200,6 +210,7 @@ class Viewer:
         self.player.stop()
         self._planner.close()
         self._patterner.close()
+        self._ik.close()
         self.server.stop()
 
     # -- requests --------------------------------------------------------------------
@@ -307,6 +318,45 @@ class Viewer:
             if pattern is not None:
                 self.drawing.draw_com(pattern.com)
             self.player.set_pattern(pattern, self.view.robot)
+            self.panel.humanoid_info.content = ""
+            if pattern is not None and bool(self.panel.humanoid.value):
+                self.panel.humanoid_info.content = "humanoid: solving its whole-body IK ..."
+                self._ik.submit(pattern)
+
+    # -- the humanoid ([sim]) ------------------------------------------------------------
+    def _solve_humanoid(self, pattern: Any) -> Any:
+        if self._planner.has_pending() or self._patterner.has_pending() or self._ik.has_pending():
+            return _SKIPPED  # a newer plan or pattern is on its way
+        if self.player.humanoid is None:
+            self.player.humanoid = HumanoidDrawing(self.server.scene, HumanoidMeshes())
+        t0 = time.perf_counter()
+        q = self.player.humanoid.meshes.solve(pattern)
+        return q, time.perf_counter() - t0
+
+    def _on_humanoid(self, outcome: Outcome) -> None:
+        pattern = outcome.request.args[0]
+        with self.lock:
+            if outcome.result is _SKIPPED or pattern is not self.player.pattern:
+                return
+            if outcome.error is not None:
+                self.panel.humanoid_info.content = f"**humanoid: {outcome.error}**"
+                return
+            q, t_s = outcome.result
+            if self.player.set_configurations(pattern, q):
+                self.panel.humanoid_info.content = (
+                    f"humanoid: TALOS, {len(q)} configurations (IK {t_s:.1f} s)"
+                )
+
+    def _humanoid_toggled(self) -> None:
+        with self.lock:
+            if bool(self.panel.humanoid.value):
+                if self.player.pattern is not None:
+                    self.panel.humanoid_info.content = "humanoid: solving its whole-body IK ..."
+                    self._ik.submit(self.player.pattern)
+            else:
+                if self.player.humanoid is not None:
+                    self.player.humanoid.set_configurations(None)
+                self.panel.humanoid_info.content = ""
 
     # -- widgets ---------------------------------------------------------------------
     def _wire(self) -> None:
@@ -337,6 +387,8 @@ class Viewer:
             self.set_plan_visible(bool(p.show_plan.value))
 
         p.play.on_click(lambda _event: self.player.toggle())
+        p.humanoid.on_update(lambda _event: self._humanoid_toggled())
+
     def set_plan_visible(self, visible: bool) -> None:
         """Show or hide the plan (soles, bodies, numbers, CoM path) and the walk."""
         with self.lock:

@@ -48,10 +48,17 @@ class Panel:
         robot: name of the initial robot profile.
         goal: initial goal ``(x, y, heading)`` [m, m, rad] (heading: where the robot faces).
         obstacles: names of the obstacles.
+        humanoid: whether the humanoid can be shown (the ``[sim]`` extra is installed).
     """
 
     def __init__(
-        self, gui: Any, *, robot: str, goal: tuple[float, float, float], obstacles: list[str]
+        self,
+        gui: Any,
+        *,
+        robot: str,
+        goal: tuple[float, float, float],
+        obstacles: list[str],
+        humanoid: bool = False,
     ) -> None:
         self.gui = gui
         self.status = gui.add_markdown("planning ...")
@@ -101,7 +108,16 @@ class Panel:
         with gui.add_folder("Walk"):
             self.time = gui.add_slider("time [s]", 0.0, 1.0, 0.01, 0.0)
             self.play = gui.add_button("play / pause")
+            self.humanoid = gui.add_checkbox(
+                "humanoid (TALOS)",
+                humanoid,
+                disabled=not humanoid,
+                hint="the walk on TALOS's whole-body IK"
+                if humanoid
+                else "needs the [sim] extra: pip install 'pivotgait[sim,view]'",
+            )
             self.walk_info = gui.add_markdown("")
+            self.humanoid_info = gui.add_markdown("")
 
     @staticmethod
     def _choices(names: list[str]) -> tuple[str, ...]:

@@ -2,14 +2,18 @@
 
 The pattern (:func:`pivotgait.walk.walking_pattern`) is sampled every ``dt_s``; the
 player shows the sample nearest the slider's time: the two soles at their poses
-(lifted while they swing), the CoM as a ball at its height and the ZMP as a dot on the
-floor. "Play" advances the slider in real time on a thread of its own.
+(lifted while they swing), the CoM as a ball at its height, the ZMP as a dot on the
+floor and, once its whole-body IK is solved, the humanoid (:mod:`.humanoid`). "Play"
+advances the slider in real time on a thread of its own.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
@@ -36,10 +40,22 @@ class WalkPlayer:
         api: the server's ``scene`` API.
         slider: the time slider [s].
         info: a markdown handle for the pattern's figures.
+        atomic: makes a context whose messages the page applies at once (the server's
+            ``atomic``), so that a frame moves every part together.
     """
 
-    def __init__(self, api: Any, slider: Any, info: Any) -> None:
+    def __init__(
+        self,
+        api: Any,
+        slider: Any,
+        info: Any,
+        *,
+        atomic: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
+    ) -> None:
         self._api = api
+        self._atomic = atomic
+        self.humanoid: Any = None
+        """The robot played with the pattern (a :class:`~.humanoid.HumanoidDrawing`), or None."""
         self._slider = slider
         self._info = info
         self._lock = threading.Lock()
@@ -59,6 +75,8 @@ class WalkPlayer:
         """Show a new pattern (None hides the walk) from its start."""
         with self._lock:
             self._pattern = pattern
+            if self.humanoid is not None:
+                self.humanoid.set_configurations(None)  # until this pattern's IK is solved
             if pattern is None:
                 for node in self._nodes.values():
                     node.visible = False
@@ -83,20 +101,36 @@ class WalkPlayer:
         else:
             self.show(0.0)
 
+    def set_configurations(self, pattern: Any, q: Any) -> bool:
+        """Play the humanoid through ``q`` (one configuration per sample of ``pattern``).
+
+        Returns False (and shows nothing) when ``pattern`` is no longer the one played.
+        """
+        with self._lock:
+            if self.humanoid is None or pattern is not self._pattern:
+                return False
+            self.humanoid.set_configurations(q)
+        self.show(float(self._slider.value))
+        return True
+
     def set_visible(self, visible: bool) -> None:
-        """Show or hide the walk's feet, CoM and ZMP."""
+        """Show or hide the walk's feet, CoM, ZMP and humanoid."""
         with self._lock:
             self._visible = visible
             for node in self._nodes.values():
                 node.visible = visible
+            if self.humanoid is not None:
+                self.humanoid.set_visible(visible)
 
     def show(self, t_s: float) -> None:
         """Put the feet, the CoM and the ZMP where the pattern has them at ``t_s`` [s]."""
-        with self._lock:
+        with self._lock, self._atomic():
             p = self._pattern
             if p is None or not self._nodes:
                 return
             k = int(np.clip(np.searchsorted(p.t, t_s), 0, p.n - 1))
+            if self.humanoid is not None:
+                self.humanoid.show(k)
             for side, pose in (("left", p.left[k]), ("right", p.right[k])):
                 node = self._nodes[side]
                 node.position = (float(pose[0]), float(pose[1]), float(pose[2]) + 2 * SOLE_Z_M)

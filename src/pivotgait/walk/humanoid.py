@@ -61,6 +61,7 @@ __all__ = [
     "solve_stance_ik",
     "solve_walk_ik",
     "stance_reachable",
+    "visual_geometry",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -181,6 +182,27 @@ def load_talos() -> Humanoid:
         full_model=full,
         locked_q=q_half,
     )
+
+
+def visual_geometry(hum: Humanoid) -> Any:
+    """The visual geometry (URDF meshes) of ``hum`` on its reduced model (``pin.GeometryModel``).
+
+    The meshes of the locked joints hang on the joints they were merged into, placed at the
+    locked posture, so that ``pin.updateGeometryPlacements`` on the reduced model's
+    configuration places every mesh of the robot.
+
+    Raises:
+        PivotgaitError: ``hum`` carries no full model (its meshes are unknown).
+    """
+    if hum.full_model is None:
+        raise PivotgaitError(f"{hum.name} has no full model, so no visual meshes")
+    vis = pin.buildGeomFromUrdf(
+        hum.full_model, str(hum.urdf_path), pin.GeometryType.VISUAL, package_dirs=[str(hum.package_dir)]
+    )
+    full = hum.full_model
+    locked = [full.getJointId(n) for n in full.names[2:] if not hum.model.existJointName(n)]
+    _, reduced = pin.buildReducedModel(hum.full_model, vis, locked, hum.locked_q)
+    return reduced
 
 
 def foot_placement(x: float, y: float, z: float, yaw: float) -> Any:

@@ -58,7 +58,7 @@ from ..geometry.scene import Scene
 from ..geometry.shapes import convex_hull, polygon_signed_distance
 from ..model.footsteps import sole_corners
 from .dynamics import finite_difference_motion
-from .humanoid import Humanoid, IKResult
+from .humanoid import Humanoid, IKResult, visual_geometry
 from .mujoco_geoms import OBSTACLE_TALL_HEIGHT_M, collision_geoms, fmt, obstacle_geoms, quat_wxyz
 from .pattern import WalkingPattern
 
@@ -121,14 +121,7 @@ def build_mjcf(
     geoms_by_joint: dict[int, list[str]] = {i: [] for i in range(m.njoints)}
     assets: list[str] = []
     if meshes and hum.full_model is not None:
-        vis = pin.buildGeomFromUrdf(
-            hum.full_model,
-            str(hum.urdf_path),
-            pin.GeometryType.VISUAL,
-            package_dirs=[str(hum.package_dir)],
-        )
-        locked = [hum.full_model.getJointId(n) for n in hum.full_model.names[2:] if not m.existJointName(n)]
-        _, vis_red = pin.buildReducedModel(hum.full_model, vis, locked, hum.locked_q)
+        vis_red = visual_geometry(hum)
         seen: dict[tuple[str, str], str] = {}
         for g in vis_red.geometryObjects:
             path = Path(g.meshPath)
