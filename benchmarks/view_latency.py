@@ -111,6 +111,9 @@ def main() -> int:
     ap.add_argument("--goals", type=int, default=20)
     ap.add_argument("--out", help="also write the markdown into this file")
     ap.add_argument("--screenshot", help="also save the page with its first plan as this PNG")
+    ap.add_argument(
+        "--dpr", type=float, help="render at this fixed device-pixel ratio (viser's ?fixedDpr=; default: adaptive)"
+    )
     args = ap.parse_args()
 
     from pivotgait.view.app import Viewer
@@ -127,7 +130,7 @@ def main() -> int:
             pw = sync_playwright().start()
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(viewer.url)
+            page.goto(viewer.url + (f"?fixedDpr={args.dpr}" if args.dpr else ""))
             page.wait_for_selector("text=k lower bound", timeout=60_000)
         except ImportError:
             page = None
@@ -192,7 +195,8 @@ def main() -> int:
         "",
         f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs "
         f"(load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after: the CPUs are shared); "
-        f"browser: {'headless Chromium, software WebGL (SwiftShader)' if page is not None else 'none'}",
+        f"browser: {'headless Chromium, software WebGL (SwiftShader)' if page is not None else 'none'}"
+        f"{f', fixed device-pixel ratio {args.dpr}' if args.dpr else ''}",
         "",
         f"command: `{' '.join(['python', *sys.argv])}`",
         "",
