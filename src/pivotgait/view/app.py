@@ -47,6 +47,8 @@ DEFAULT_GOAL = (0.0, 2.0, math.pi / 2)
 """Initial goal ``(x, y, heading)`` [m, m, rad]: 2 m ahead (through the doorway example's door)."""
 _SKIPPED = object()
 """The pattern worker's answer when it left a pattern out for a newer plan."""
+HUMANOID_QUIET_S = 0.25
+"""Time the humanoid's IK waits for no newer request before it starts [s]."""
 PLAN_TIME_LIMIT_S = 3.0
 """Time limit of one plan among obstacles [s], so that a hard goal does not hold the viewer up."""
 
@@ -325,8 +327,13 @@ class Viewer:
 
     # -- the humanoid ([sim]) ------------------------------------------------------------
     def _solve_humanoid(self, pattern: Any) -> Any:
+        # the IK takes a second or two and shares the CPU with the planner: a short quiet
+        # spell first, so that a drag does not start IKs of plans it is already past
+        time.sleep(HUMANOID_QUIET_S)
         if self._planner.has_pending() or self._patterner.has_pending() or self._ik.has_pending():
             return _SKIPPED  # a newer plan or pattern is on its way
+        if pattern is not self.player.pattern:
+            return _SKIPPED
         if self.player.humanoid is None:
             self.player.humanoid = HumanoidDrawing(self.server.scene, HumanoidMeshes())
         t0 = time.perf_counter()
