@@ -35,7 +35,6 @@ import argparse
 import math
 import os
 import platform
-import socket
 import statistics
 import sys
 import time
@@ -46,7 +45,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS  # noqa: E402
+from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS, free_port  # noqa: E402
 
 SCENE = ROOT / "examples" / "scenes" / "doorway.toml"
 
@@ -62,12 +61,6 @@ def goals(n: int, seed: int = 7) -> list[tuple[float, float, float]]:
         heading = math.pi / 2 + float(rng.uniform(-0.6, 0.6))
         out.append((round(x, 3), round(y, 3), round(heading, 3)))
     return out
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def stats(values: list[float]) -> str:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS
+from support.browser import CHROMIUM, CHROMIUM_ARGS, QUIET_JS, free_port
 
 _missing = [m for m in ("viser", "playwright") if importlib.util.find_spec(m) is None]
 if _missing:
@@ -46,12 +46,6 @@ WAIT_S = 60.0
 VIEWPORT = {"width": 1280, "height": 800}
 PANEL_LEFT_PX = 900
 GIZMO_X_RGB = (249, 45, 104)  # viser's transform gizmo draws its x axis in this red  # at a 1280 px wide viewport the panel lies right of this
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")

@@ -8,11 +8,11 @@ where the server keeps them).
 from __future__ import annotations
 
 import math
-import socket
 
 import numpy as np
 import pytest
 
+from support.browser import free_port
 from support.sim import require_sim
 
 require_sim("pink", "viser", "trimesh")
@@ -25,12 +25,6 @@ from pivotgait.view.humanoid import humanoid_available  # noqa: E402
 pytestmark = pytest.mark.sim
 
 WAIT_S = 120.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")

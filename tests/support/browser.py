@@ -3,6 +3,8 @@ so that it reaches for no network (this machine's is closed) and needs no GPU.""
 
 from __future__ import annotations
 
+import socket
+
 CHROMIUM = "/usr/bin/chromium"
 """Debian's ``chromium`` package (Playwright drives it; nothing is downloaded)."""
 
@@ -29,3 +31,10 @@ QUIET_JS = """() => new Promise(done => {
 })"""
 """A page function that resolves when five frames in a row came at the display's rate (the
 page has rendered what it was sent and is quiet)."""
+
+
+def free_port() -> int:
+    """A TCP port of 127.0.0.1 that is free now (for a viewer under test)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
