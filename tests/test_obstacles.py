@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import pivotgait
 from pivotgait.planning import obstacles as ob
 from pivotgait.planning.guess import initial_guess
-from pivotgait.planning.problem import Problem
+from pivotgait.planning.problem import Problem, Solution
 from pivotgait.planning.solvers import sqp
 from support import fd
 
@@ -129,3 +129,45 @@ def test_solve_among_goes_around_a_post() -> None:
     assert sol.problem.violations(sol.z)["clearance"] == 0.0
     # the straight guess goes through the post
     assert min(ob.clearances(prob, initial_guess(prob, shape="line"), post, **BODY).values()) < 0.0
+
+
+def _scripted_solve(statuses: list[str], errors: list[float], calls: list[int]) -> ob.SolveFn:
+    """A solve that ends each round as scripted (status, goal error), moving ``z`` a little."""
+
+    def solve(prob: Problem, z: np.ndarray) -> Solution:
+        i = len(calls)
+        calls.append(i)
+        return Solution(prob, np.asarray(z) + 1e-3, False, statuses[i], 10, errors[i], 0.0)
+
+    return solve
+
+
+def test_infeasible_rounds_without_gain_end_a_start() -> None:
+    """A first round, then ``STALL_ROUNDS`` infeasible rounds without a gain on its goal error:
+    the start ends there; with a gain every round, or rounds that stall, it goes on to the
+    last round."""
+    prob = _problem(6)
+    post = [ob.ConvexPiece(0, True, centre=np.array([3.0, 1.0]), radius_m=0.1)]
+    n = ob.MAX_ROUNDS
+    for statuses, errors, rounds in (
+        (["infeasible"] * n, [1e-3] * n, 1 + ob.STALL_ROUNDS),
+        (["infeasible"] * n, [0.5**i for i in range(n)], n),
+        (["stalled"] * n, [1e-5] * n, n),
+    ):
+        calls: list[int] = []
+        solve = _scripted_solve(statuses, errors, calls)
+        sol = ob.solve_among(prob, initial_guess(prob), post, solve=solve, clearance_m=0.01, **BODY)
+        assert not sol.success and sol.status == statuses[0]
+        assert len(calls) == rounds
+
+
+@pytest.mark.parametrize(("far_m", "rounds"), [(0.3, 1), (2.0, 1 + ob.STALL_ROUNDS), (math.inf, 1 + ob.STALL_ROUNDS)])
+def test_far_first_round_ends_the_start(far_m: float, rounds: int) -> None:
+    """``far_m``: a first round that ends infeasible farther than it from the goal is the last."""
+    prob = _problem(6)
+    calls: list[int] = []
+    n = ob.MAX_ROUNDS
+    solve = _scripted_solve(["infeasible"] * n, [1.0] * n, calls)
+    post = [ob.ConvexPiece(0, True, centre=np.array([3.0, 1.0]), radius_m=0.1)]
+    ob.solve_among(prob, initial_guess(prob), post, solve=solve, clearance_m=0.01, far_m=far_m, **BODY)
+    assert len(calls) == rounds

@@ -238,3 +238,32 @@ def test_random_scene_gives_a_valid_plan_or_a_clear_refusal(case: tuple[Scene, t
         assert plan.check() == []
         assert _independent(plan, scene) == []
         assert plan.k_lower_bound is not None and plan.k_lower_bound <= plan.sow
+
+
+@pytest.mark.parametrize(
+    ("name", "goal"),
+    [("maze", (0.0, 3.0, 0.0)), ("corridor-L", (2.8, 2.99, -math.pi / 2)), ("clutter-02", (-0.6, 3.36, -0.96))],
+)
+def test_far_route_starts_cut_short_would_not_have_planned(
+    name: str, goal: tuple[float, float, float], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The route start that ends after a first round farther than ``ROUTE_FAR_M`` from the goal:
+    solved again with every round, it finds no plan either (the cut is no verdict the full
+    start would have overturned), and the search ends with a valid plan."""
+    from pivotgait.planning import scene_search
+
+    cut: list[tuple[int, bool]] = []
+    full = scene_search.solve_among
+
+    def among(prob, z0, pieces, **kw):  # type: ignore[no-untyped-def]
+        sol = full(prob, z0, pieces, **kw)
+        if kw.get("far_m", math.inf) < math.inf and not sol.success and sol.goal_error > kw["far_m"]:
+            again = full(prob, z0, pieces, **{**kw, "far_m": math.inf})
+            cut.append((prob.k, again.success))
+        return sol
+
+    monkeypatch.setattr(scene_search, "solve_among", among)
+    scene = Scene.load(SCENES / f"{name}.toml")
+    plan = pivotgait.plan(goal, scene=scene)
+    assert plan.check() == []
+    assert cut and not any(ok for _, ok in cut)

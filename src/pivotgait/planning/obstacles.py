@@ -69,7 +69,8 @@ MAX_ROUNDS = 8
 STALL_ROUNDS = 3
 """Consecutive rounds of :func:`solve_among` whose solve ends ``"infeasible"`` without a gain of
 ``ROUND_GAIN`` on the best goal error of the start that end it (the lines, re-chosen, no longer
-bring the goal closer)."""
+bring the goal closer). Rounds that end ``"stalled"`` do not count: near the goal they can still
+go on to a plan (a start may stall round after round at goal errors of 1e-5, then plan)."""
 
 ROUND_GAIN = 0.8
 """A goal error below this fraction of the best so far counts as a gain for ``STALL_ROUNDS``."""
@@ -489,6 +490,7 @@ def solve_among(
     clearance_m: float,
     max_rounds: int | None = None,
     stall_rounds: int | None = None,
+    far_m: float = math.inf,
 ) -> Solution:
     """Solve ``prob`` with every footprint kept ``clearance_m`` from ``pieces``.
 
@@ -496,7 +498,9 @@ def solve_among(
     solves the problem with them from there, and checks the result exactly
     (:func:`clearances`); it stops at the first solution that meets every limit and the exact
     clearance, after ``max_rounds``, or after ``stall_rounds`` consecutive infeasible rounds
-    without a gain on the goal error (see :data:`STALL_ROUNDS`). The returned :class:`Solution`
+    without a gain on the goal error (see :data:`STALL_ROUNDS`), or after a first round that
+    ends infeasible more than ``far_m`` [m] from the goal (the caller's verdict that this start
+    is hopeless at this k; the default never ends a start so). The returned :class:`Solution`
     belongs to the problem with the last round's rows; ``success`` is False when no round passed.
     None = :data:`MAX_ROUNDS`, :data:`STALL_ROUNDS`.
     """
@@ -508,7 +512,7 @@ def solve_among(
     pc = _as_pieces(pieces)
     best = math.inf
     stall = 0
-    for _ in range(max_rounds):
+    for r in range(max_rounds):
         rows = obstacle_rows(prob, z, pc, **dims)
         sol = solve(prob.with_separation(rows), z)
         if sol.status == "cancelled":
@@ -522,6 +526,8 @@ def solve_among(
             sol.success = False
             sol.status = "obstacle"
         elif moved < 1e-9:
+            break
+        if r == 0 and sol.status == "infeasible" and sol.goal_error > far_m:
             break
         if sol.goal_error < ROUND_GAIN * best:
             stall = 0

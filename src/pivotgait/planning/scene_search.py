@@ -60,6 +60,15 @@ DEFAULT_TIME_LIMIT_S = 5.0
 LINE_WITH_PATH = False
 """Try the straight line as a third start also when the closest try at k - 1 gives a path."""
 
+ROUTE_FAR_M = 0.3
+"""A start from the route stances whose first round ends infeasible more than this from the goal
+ends there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``): its later rounds
+only re-choose the lines at its own solution, and from a third of a metre short they do not
+reach the goal at this k (the log in ``benchmarks/log/obstacle-p95.md`` counts them); the start
+from the closest try at k - 1 or the straight line follows as before. Those other starts keep
+every round: the closest try at one k is the start of the next, and their later rounds are what
+turn a poor start into a good path."""
+
 
 def as_scene(scene: object) -> Scene:
     """``scene`` as a :class:`Scene`: a Scene as it is, a path loaded (:meth:`Scene.load`)."""
@@ -244,7 +253,8 @@ class SceneSearch:
         path: tuple[FloatArray, FloatArray] | None = None,
     ) -> tuple[Solution | None, list[Solution]]:
         """Solve ``prob`` among the obstacles from the route guess, then from ``path`` (the closest
-        try at k - 1) or, without one, the straight line; stop at the first success.
+        try at k - 1) or, without one, the straight line; stop at the first success. The route
+        start ends after its first round when that ends more than :data:`ROUTE_FAR_M` from the goal.
 
         Returns:
             ``(the successful solution or None, every solution tried)``.
@@ -258,11 +268,12 @@ class SceneSearch:
             guesses.append(initial_guess(prob, shape="line"))
 
         tried: list[Solution] = []
-        for z0 in guesses:
+        for i, z0 in enumerate(guesses):
             self._left(f"the solve at k = {prob.k}")
             sol = solve_among(
                 prob, z0, self._pieces, solve=fn, body_width_m=rob.body_width_m,
                 body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m,
+                far_m=ROUTE_FAR_M if i == 0 else math.inf,
             )  # fmt: skip
             tried.append(sol)
             if sol.success:
