@@ -77,3 +77,23 @@ def test_unit_steps_are_linspace_bit_for_bit() -> None:
 
     for count in range(1, 80):
         assert np.array_equal(_unit_steps(count), np.linspace(0.0, 1.0, count)), count
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_route_fit_residual_is_the_reference_bit_for_bit(seed):
+    """The route guess's fit (``_Fit``) gives the residuals and Jacobian of ``_residual``, the
+    same numbers bit for bit, at random points of random problems."""
+    from pivotgait.planning import guess
+
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 16))
+    prob = _prob((rng.uniform(-2, 2), rng.uniform(0.5, 4), rng.uniform(-1.5, 1.5)), k)
+    T = rng.uniform(-2.0, 4.0, size=(2 * k, 2))
+    fit = guess._Fit(prob, T)
+    m = prob.n_p + prob.n_lam
+    for _ in range(3):
+        z = rng.uniform(prob.lb, prob.ub)
+        r_ref, J_ref = guess._residual(prob, z, T, True)
+        r = fit.residual(z)
+        assert r.tobytes() == r_ref.tobytes()
+        assert J_ref is not None and fit.jacobian().tobytes() == np.ascontiguousarray(J_ref[:, :m]).tobytes()

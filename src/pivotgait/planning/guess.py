@@ -295,6 +295,77 @@ def _residual(prob: Problem, z: FloatArray, T: FloatArray, jac: bool) -> tuple[F
     return r, J
 
 
+class _Fit:
+    """:func:`_residual` for one problem and target, with what does not change between the
+    iterations of the fit made once: the same numbers bit for bit (every product taken as there;
+    the masks and weights, multiplied together first, are exact), in far fewer array operations
+    (a plan among obstacles fits a guess at every k it tries).
+
+    ``residual(z)`` returns the residuals and keeps the chain's footsteps, so that
+    ``jacobian()`` after it needs no second pass of the chain.
+    """
+
+    __slots__ = ("J", "T", "dirs_buf", "feet", "head", "lam_full", "m", "mw", "n", "neg_s1", "prob", "s1",
+                 "sigma", "sign", "th0", "wts", "wts2", "x0", "y0")  # fmt: skip
+
+    def __init__(self, prob: Problem, T: FloatArray) -> None:
+        self.prob, self.T = prob, T
+        n = self.n = 2 * prob.k
+        self.m = prob.n_p + prob.n_lam
+        x0, y0, th0, l10 = (float(v) for v in np.asarray(prob.start, dtype=float)[:4])
+        self.x0, self.y0, self.th0 = x0, y0, th0
+        sign = np.ones(n + 1)
+        sign[1::2] = -1.0
+        self.sign, self.s1 = sign, sign[1:]
+        self.neg_s1 = -self.s1
+        self.lam_full = np.empty(n + 1)
+        self.lam_full[0] = l10
+        wts = np.ones(n)
+        wts[n - 2] = GOAL_WEIGHT
+        self.wts, self.wts2 = wts, wts[:, None]
+        # footstep m = 2 .. n+1 against pivot / length i = 1 .. n: i < m, times the row weight
+        mask = (np.arange(1, n + 1)[None, :] < np.arange(2, n + 2)[:, None]).astype(float)
+        self.mw = mask * self.wts2
+        self.head = GOAL_WEIGHT * prob.robot.l_max_m
+        J = np.zeros((2 * n + 1, 2 * n))
+        J[-1, :n] = self.head * self.s1
+        self.J = J
+        self.sigma = np.empty(n + 1)
+        self.dirs_buf = np.empty((n + 1, 2))
+        self.feet = np.empty((n + 2, 2))
+        self.feet[0] = (x0, y0)
+
+    def residual(self, z: FloatArray) -> FloatArray:
+        """Weighted residuals of the footsteps and the final heading at ``z``."""
+        n = self.n
+        p, lam = z[:n], z[n : 2 * n]
+        sigma = self.sigma
+        sigma[0] = self.th0 + 0.0
+        sigma[1:] = self.th0 + np.cumsum(self.s1 * p)
+        self.lam_full[1:] = lam
+        dirs = self.dirs_buf
+        dirs[:, 0] = np.cos(sigma)
+        dirs[:, 1] = np.sin(sigma)
+        steps = (self.sign * self.lam_full)[:, None] * dirs
+        self.feet[1:] = self.feet[0] + np.cumsum(steps, axis=0)
+        r = np.empty(2 * n + 1)
+        r[: 2 * n] = ((self.feet[2:] - self.T) * self.wts2).ravel()
+        r[-1] = self.head * (sigma[-1] - self.prob.goal[2])
+        return r
+
+    def jacobian(self) -> FloatArray:
+        """The residuals' Jacobian in ``(p, lam)`` at the ``z`` of the last :meth:`residual`."""
+        n, F, J = self.n, self.feet, self.J
+        dx = F[2:, 0][:, None] - F[1 : n + 1, 0][None, :]
+        dy = F[2:, 1][:, None] - F[1 : n + 1, 1][None, :]
+        J[0 : 2 * n : 2, :n] = (self.neg_s1 * dy) * self.mw
+        J[1 : 2 * n : 2, :n] = (self.s1 * dx) * self.mw
+        sd = self.s1[:, None] * self.dirs_buf[1:]
+        J[0 : 2 * n : 2, n:] = self.mw * sd[None, :, 0]
+        J[1 : 2 * n : 2, n:] = self.mw * sd[None, :, 1]
+        return J.copy()
+
+
 def route_guess(
     prob: Problem, route: Route, *, weight: float | None = None, iterations: int = 12
 ) -> FloatArray:
@@ -309,30 +380,37 @@ def route_guess(
     """
     centres, sig = route_stances(prob, route, weight=weight)
     z = initial_guess(prob, shape="path", path=(centres, sig))
-    T = _targets(prob, centres, sig)
-    m = prob.n_p + prob.n_lam
+    fit = _Fit(prob, _targets(prob, centres, sig))
+    m = fit.m
     lb, ub = prob.lb[:m], prob.ub[:m]
-    r, J = _residual(prob, z, T, True)
+    r = fit.residual(z)
+    J = fit.jacobian()
     cost = float(r @ r)
     mu = 1e-3
+    diag = np.arange(m)
     for _ in range(iterations):
-        assert J is not None
         g = J.T @ r
         x = z[:m]
         # variables held at a bound that the gradient pushes outward stay there
         free = ~(((x <= lb + 1e-12) & (g > 0)) | ((x >= ub - 1e-12) & (g < 0)))
-        Jf = J[:, free]
-        H = Jf.T @ Jf
-        H[np.diag_indices_from(H)] += mu * (1.0 + np.diag(H))
-        step = np.zeros(m)
-        step[free] = np.linalg.solve(H, -g[free])
+        if free.all():
+            H = J.T @ J
+            H[diag] += mu * (1.0 + H[diag])
+            step = np.linalg.solve(H, -g)
+        else:
+            Jf = J[:, free]
+            H = Jf.T @ Jf
+            d = np.arange(H.shape[0])
+            H[d, d] += mu * (1.0 + H[d, d])
+            step = np.zeros(m)
+            step[free] = np.linalg.solve(H, -g[free])
         z_new = z.copy()
         z_new[:m] = np.minimum(np.maximum(x + step, lb), ub)
-        r_new, _ = _residual(prob, z_new, T, False)
+        r_new = fit.residual(z_new)
         c_new = float(r_new @ r_new)
         if c_new < cost:
-            z, cost = z_new, c_new
-            r, J = _residual(prob, z, T, True)
+            z, cost, r = z_new, c_new, r_new
+            J = fit.jacobian()
             mu = max(mu / 3.0, 1e-9)
             if cost < 1e-12:
                 break
