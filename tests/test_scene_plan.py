@@ -242,12 +242,17 @@ def test_random_scene_gives_a_valid_plan_or_a_clear_refusal(case: tuple[Scene, t
 
 @pytest.mark.parametrize(
     ("name", "goal"),
-    [("maze", (0.0, 3.0, 0.0)), ("corridor-L", (2.8, 2.99, -math.pi / 2)), ("clutter-02", (-0.6, 3.36, -0.96))],
+    [
+        ("maze", (0.0, 3.0, 0.0)),
+        ("corridor-L", (2.8, 2.99, -math.pi / 2)),
+        ("door-0.5", (0.0, 2.5, 0.0)),
+        ("clutter-02", (-0.6, 3.36, -0.96)),
+    ],
 )
-def test_far_route_starts_cut_short_would_not_have_planned(
+def test_far_starts_cut_short_would_not_have_planned(
     name: str, goal: tuple[float, float, float], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The route start that ends after a first round farther than ``ROUTE_FAR_M`` from the goal:
+    """A route or path start that ends after a first round farther than ``FAR_M`` from the goal:
     solved again with every round, it finds no plan either (the cut is no verdict the full
     start would have overturned), and the search ends with a valid plan."""
     from pivotgait.planning import scene_search

@@ -15,7 +15,8 @@ not which side of a wall to pass. So a plan among obstacles takes three steps:
    :mod:`pivotgait.planning.obstacles` in the same SQP as every other limit; then from the
    stance path of the closest try at k - 1, or at the first k from the straight line (a start
    from the straight line besides that path wins no plan the two others miss and costs a third
-   of the search, see :data:`LINE_WITH_PATH`). The first plan that passes its exact check
+   of the search, see :data:`LINE_WITH_PATH`). A route or path start whose first round ends
+   far from the goal (:data:`FAR_M`) ends there. The first plan that passes its exact check
    (:meth:`pivotgait.Plan.check`, obstacles included) is the answer.
 
 A time limit bounds the whole search: the route search gets it, and the k search checks it
@@ -60,14 +61,15 @@ DEFAULT_TIME_LIMIT_S = 5.0
 LINE_WITH_PATH = False
 """Try the straight line as a third start also when the closest try at k - 1 gives a path."""
 
-ROUTE_FAR_M = 0.3
-"""A start from the route stances whose first round ends infeasible more than this from the goal
-ends there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``): its later rounds
-only re-choose the lines at its own solution, and from a third of a metre short they do not
-reach the goal at this k (the log in ``benchmarks/log/obstacle-p95.md`` counts them); the start
-from the closest try at k - 1 or the straight line follows as before. Those other starts keep
-every round: the closest try at one k is the start of the next, and their later rounds are what
-turn a poor start into a good path."""
+FAR_M = 0.3
+"""A start that follows a way around the obstacles (the route stances, or the stance path of the
+closest try at k - 1) and whose first round ends infeasible more than this from the goal ends
+there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``): its later rounds only
+re-choose the lines at its own solution, and from a third of a metre short they do not reach
+the goal at this k (``benchmarks/log/obstacle-p95.md`` counts them). The straight line, the
+second start at the first k, keeps every round: it follows no way around the obstacles, its
+later rounds are what find one (the lines re-chosen push it to a side), and the closest try
+they give is the start of the next k."""
 
 
 def as_scene(scene: object) -> Scene:
@@ -254,26 +256,27 @@ class SceneSearch:
     ) -> tuple[Solution | None, list[Solution]]:
         """Solve ``prob`` among the obstacles from the route guess, then from ``path`` (the closest
         try at k - 1) or, without one, the straight line; stop at the first success. The route
-        start ends after its first round when that ends more than :data:`ROUTE_FAR_M` from the goal.
+        and path starts end after their first round when that ends more than :data:`FAR_M` from
+        the goal.
 
         Returns:
             ``(the successful solution or None, every solution tried)``.
         """
         rob = self.robot
         fn = sqp_solver.solve if solve is None else solve
-        guesses = [route_guess(prob, self.route)]
+        # (start, how far its first round may end from the goal and the start go on)
+        guesses = [(route_guess(prob, self.route), FAR_M)]
         if path is not None:
-            guesses.append(initial_guess(prob, shape="path", path=path))
+            guesses.append((initial_guess(prob, shape="path", path=path), FAR_M))
         if path is None or LINE_WITH_PATH:
-            guesses.append(initial_guess(prob, shape="line"))
+            guesses.append((initial_guess(prob, shape="line"), math.inf))
 
         tried: list[Solution] = []
-        for i, z0 in enumerate(guesses):
+        for z0, far_m in guesses:
             self._left(f"the solve at k = {prob.k}")
             sol = solve_among(
                 prob, z0, self._pieces, solve=fn, body_width_m=rob.body_width_m,
-                body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m,
-                far_m=ROUTE_FAR_M if i == 0 else math.inf,
+                body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m, far_m=far_m,
             )  # fmt: skip
             tried.append(sol)
             if sol.success:
