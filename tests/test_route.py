@@ -18,7 +18,7 @@ from pivotgait.bounds.route import chord_max_m, midpoint_step_max_m, route_k_low
 from pivotgait.errors import InfeasibleError, InputError
 from pivotgait.geometry.route import ObstacleSet, find_route, inflate, sagitta_m
 from pivotgait.model.segment import Chain
-from pivotgait.planning.guess import route_guess, route_stances
+from pivotgait.planning.guess import limit_turns, route_guess, route_stances
 from pivotgait.planning.planner import certified_lower_bound, k_bounds
 from pivotgait.planning.problem import Problem
 from pivotgait.robot import HRP2
@@ -346,3 +346,35 @@ def test_guess_turns_the_body_sideways_in_a_narrow_door():
     assert np.all(np.abs(np.cos(sig[in_door])) < 0.5)
     z = route_guess(prob, route)
     assert np.all(z >= prob.lb - 1e-12) and np.all(z <= prob.ub + 1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    sig=st.lists(st.floats(-4.0, 4.0), min_size=2, max_size=16),
+    seed=st.integers(0, 2**16),
+    rate=st.floats(0.1, 1.5),
+)
+def test_limit_turns_keeps_the_fixed_stances_and_the_rate(sig, seed, rate):
+    """The kept stances (first, last, fixed) keep their angle; between two kept ones whose angles
+    the rate can join, no two consecutive stances differ by more than the rate."""
+    a = np.array(sig)
+    fixed = np.random.default_rng(seed).random(len(a)) < 0.3
+    out = a.copy()
+    limit_turns(out, fixed, rate)
+    keep = fixed.copy()
+    keep[0] = keep[-1] = True
+    assert np.array_equal(out[keep], a[keep])
+    for i, j in itertools.pairwise(np.nonzero(keep)[0]):
+        if abs(a[j] - a[i]) <= rate * (j - i):
+            assert np.all(np.abs(np.diff(out[i : j + 1])) <= rate + 1e-9)
+
+
+def test_guess_spreads_the_turns_around_a_sideways_door():
+    """Around the sideways stretch of a 0.5 m door the guessed stances turn at most what the feet
+    can turn per SoW, and the sideways stances keep the segment along the way."""
+    obs = room_with_door(0.5)
+    start, goal = np.array([0.205, 0.0, 0.0, 0.19, 0.19]), np.array([-0.315, 2.5, 0.0])
+    route = find_route(start[:2] + np.array([0.095, 0]), goal[:2] + np.array([0.115, 0]), obs, **BODY)
+    prob = Problem(robot=HRP2, start=start, goal=goal, k=16)
+    _, sig = route_stances(prob, route)
+    assert np.all(np.abs(np.diff(sig)) <= HRP2.yaw_turn_per_swing_rad + 1e-9)

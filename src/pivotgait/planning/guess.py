@@ -24,7 +24,8 @@ stance midpoints are spaced evenly along the route in *effort*: a metre passed s
 ``sideways_weight`` metres, since a pivoting segment moves much less per SoW sideways (at most
 ``l_max - l_min``) than forward. Each stance faces along the route (segment angle = tangent -
 pi/2) or, on a sideways part, turns its segment along the route (the body's width along the
-way, its depth across the gap), on the branch nearest the previous stance.
+way, its depth across the gap), on the branch nearest the previous stance; around a sideways
+part the turns are spread to what the feet can turn per SoW (:func:`limit_turns`).
 
 From those target stances the footsteps follow (:func:`initial_guess`
 with ``shape="path"``), but the chain is open: clipping one length or pivot into its bounds
@@ -36,6 +37,7 @@ chain instead of piling up at the goal.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -48,7 +50,15 @@ from .problem import Problem
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["initial_guess", "route_guess", "route_stances", "sideways_weight", "stance_length", "stance_path"]
+__all__ = [
+    "initial_guess",
+    "limit_turns",
+    "route_guess",
+    "route_stances",
+    "sideways_weight",
+    "stance_length",
+    "stance_path",
+]
 
 
 def _unit_steps(count: int) -> FloatArray:
@@ -247,7 +257,41 @@ def route_stances(
         near = [prev + math.remainder(o - prev, 2.0 * math.pi) for o in (phi[t], phi[t] - math.pi)]
         sig[t] = min(near, key=lambda a: abs(a - prev) + abs(math.remainder(a - after, 2.0 * math.pi)))
     sig[k] = thd
+    if bool(flags[1:k].any()):
+        limit_turns(sig, flags, prob.robot.yaw_turn_per_swing_rad)
     return centres, sig
+
+
+def limit_turns(sig: FloatArray, fixed: NDArray[np.bool_], rate_rad: float) -> None:
+    """Spread the turns of the stance angles ``sig`` (k + 1,) [rad] so that consecutive stances
+    differ by at most ``rate_rad`` [rad] where they can, in place.
+
+    The first and last stances and those where ``fixed`` is set (the sideways ones) keep their
+    angle. Between two kept ones ``a < b`` whose angles the rate can join, the stances are taken
+    in turn, each clipped into the range within ``rate_rad`` of the one before and within reach
+    of both ``sig_a`` and ``sig_b`` at that rate (a range never empty, and at ``b - 1`` within
+    the rate of ``sig_b``); where the rate cannot join them, the angles between are interpolated.
+
+    Why: a sideways stretch turns the stance by a quarter turn where it begins and ends, and the
+    stances face along the route up to the last one before it, so the guess turns it in one SoW.
+    A foot's yaw changes by at most ``yaw_rel_max - yaw_rel_min`` over one of its swings
+    (:attr:`~pivotgait.model.robot.Robot.yaw_turn_per_swing_rad`, pi/3 for HRP-2), so the stance
+    turns at most that much a SoW: the guess now starts turning before the gap and ends after it.
+    """
+    k = len(sig) - 1
+    keep = np.asarray(fixed, dtype=bool).copy()
+    keep[0] = keep[k] = True
+    for a, b in itertools.pairwise(np.nonzero(keep)[0].tolist()):
+        sa, sb = float(sig[a]), float(sig[b])
+        if abs(sb - sa) > rate_rad * (b - a):
+            for t in range(a + 1, b):
+                sig[t] = sa + (sb - sa) * (t - a) / (b - a)
+            continue
+        prev = sa
+        for t in range(a + 1, b):
+            lo = max(sa - rate_rad * (t - a), sb - rate_rad * (b - t), prev - rate_rad)
+            hi = min(sa + rate_rad * (t - a), sb + rate_rad * (b - t), prev + rate_rad)
+            prev = sig[t] = min(max(float(sig[t]), lo), hi)
 
 
 def _at(
