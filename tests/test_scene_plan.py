@@ -245,8 +245,9 @@ def test_random_scene_gives_a_valid_plan_or_a_clear_refusal(case: tuple[Scene, t
     [
         ("maze", (0.0, 3.0, 0.0)),
         ("corridor-L", (2.8, 2.99, -math.pi / 2)),
-        ("door-0.5", (0.0, 2.5, 0.0)),
-        ("clutter-02", (-0.6, 3.36, -0.96)),
+        ("bollards", (0.0, 2.5, 0.0)),
+        ("clutter-19", (0.0, 4.0, 1.4333214869461472)),
+        ("clutter-16", (-0.29, 3.52, 0.80)),
     ],
 )
 def test_far_starts_cut_short_would_not_have_planned(
@@ -272,3 +273,13 @@ def test_far_starts_cut_short_would_not_have_planned(
     plan = pivotgait.plan(goal, scene=scene)
     assert plan.check() == []
     assert cut and not any(ok for _, ok in cut)
+
+
+def test_sideways_door_is_crossed_by_a_valid_plan_of_at_most_11_sow() -> None:
+    """The 0.5 m door, narrower than the body: the plan walks it sideways, keeps every footprint
+    clear (the independent checker agrees), and with the turns into and out of the gap spread
+    over the stances around it takes no more than 11 SoW."""
+    scene = Scene.load(SCENES / "door-0.5.toml")
+    plan = pivotgait.plan((0.0, 2.5, 0.0), scene=scene)
+    assert plan.check() == [] and _independent(plan, scene) == []
+    assert plan.k_lower_bound is not None and plan.k_lower_bound <= plan.sow <= 11
