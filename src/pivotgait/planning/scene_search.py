@@ -64,12 +64,13 @@ LINE_WITH_PATH = False
 FAR_M = 0.3
 """A start that follows a way around the obstacles (the route stances, or the stance path of the
 closest try at k - 1) and whose first round ends infeasible more than this from the goal ends
-there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``): its later rounds only
-re-choose the lines at its own solution, and from a third of a metre short they do not reach
-the goal at this k (``benchmarks/log/obstacle-p95.md`` counts them). The straight line, the
-second start at the first k, keeps every round: it follows no way around the obstacles, its
-later rounds are what find one (the lines re-chosen push it to a side), and the closest try
-they give is the start of the next k."""
+there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``). From a third of a
+metre short its later rounds, which re-choose the lines at its own solution, seldom reach the goal
+at this k (``benchmarks/log/obstacle-p95.md`` counts them); they can still bring it closer and so
+give the next k a better start, which is what the rule trades for the time of a hopeless k
+(``math.inf`` turns it off). The straight line, the second start at the first k, keeps every
+round: it follows no way around the obstacles, and its later rounds are what find one (the lines
+re-chosen push it to a side) for the next k to start from."""
 
 
 def as_scene(scene: object) -> Scene:
