@@ -15,7 +15,8 @@ not which side of a wall to pass. So a plan among obstacles takes three steps:
    :mod:`pivotgait.planning.obstacles` in the same SQP as every other limit; then from the
    stance path of the closest try at k - 1, or at the first k from the straight line (a start
    from the straight line besides that path wins no plan the two others miss and costs a third
-   of the search, see :data:`LINE_WITH_PATH`). The first plan that passes its exact check
+   of the search, see :data:`LINE_WITH_PATH`). A route or path start whose first round ends
+   far from the goal (:data:`FAR_M`) ends there. The first plan that passes its exact check
    (:meth:`pivotgait.Plan.check`, obstacles included) is the answer.
 
 A time limit bounds the whole search: the route search gets it, and the k search checks it
@@ -59,6 +60,17 @@ DEFAULT_TIME_LIMIT_S = 5.0
 
 LINE_WITH_PATH = False
 """Try the straight line as a third start also when the closest try at k - 1 gives a path."""
+
+FAR_M = 0.3
+"""A start that follows a way around the obstacles (the route stances, or the stance path of the
+closest try at k - 1) and whose first round ends infeasible more than this from the goal ends
+there [m] (:func:`~pivotgait.planning.obstacles.solve_among`'s ``far_m``). From a third of a
+metre short its later rounds, which re-choose the lines at its own solution, seldom reach the goal
+at this k (``benchmarks/log/obstacle-p95.md`` counts them); they can still bring it closer and so
+give the next k a better start, which is what the rule trades for the time of a hopeless k
+(``math.inf`` turns it off). The straight line, the second start at the first k, keeps every
+round: it follows no way around the obstacles, and its later rounds are what find one (the lines
+re-chosen push it to a side) for the next k to start from."""
 
 
 def as_scene(scene: object) -> Scene:
@@ -244,25 +256,28 @@ class SceneSearch:
         path: tuple[FloatArray, FloatArray] | None = None,
     ) -> tuple[Solution | None, list[Solution]]:
         """Solve ``prob`` among the obstacles from the route guess, then from ``path`` (the closest
-        try at k - 1) or, without one, the straight line; stop at the first success.
+        try at k - 1) or, without one, the straight line; stop at the first success. The route
+        and path starts end after their first round when that ends more than :data:`FAR_M` from
+        the goal.
 
         Returns:
             ``(the successful solution or None, every solution tried)``.
         """
         rob = self.robot
         fn = sqp_solver.solve if solve is None else solve
-        guesses = [route_guess(prob, self.route)]
+        # (start, how far its first round may end from the goal and the start go on)
+        guesses = [(route_guess(prob, self.route), FAR_M)]
         if path is not None:
-            guesses.append(initial_guess(prob, shape="path", path=path))
+            guesses.append((initial_guess(prob, shape="path", path=path), FAR_M))
         if path is None or LINE_WITH_PATH:
-            guesses.append(initial_guess(prob, shape="line"))
+            guesses.append((initial_guess(prob, shape="line"), math.inf))
 
         tried: list[Solution] = []
-        for z0 in guesses:
+        for z0, far_m in guesses:
             self._left(f"the solve at k = {prob.k}")
             sol = solve_among(
                 prob, z0, self._pieces, solve=fn, body_width_m=rob.body_width_m,
-                body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m,
+                body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m, far_m=far_m,
             )  # fmt: skip
             tried.append(sol)
             if sol.success:
