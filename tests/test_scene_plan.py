@@ -283,3 +283,30 @@ def test_sideways_door_is_crossed_by_a_valid_plan_of_at_most_11_sow() -> None:
     plan = pivotgait.plan((0.0, 2.5, 0.0), scene=scene)
     assert plan.check() == [] and _independent(plan, scene) == []
     assert plan.k_lower_bound is not None and plan.k_lower_bound <= plan.sow <= 11
+
+
+@pytest.mark.parametrize("name", ["maze", "corridor-L", "door-0.5", "clutter-19"])
+def test_two_threads_give_the_plan_of_one(name, monkeypatch):
+    """With threads=2 the two starts of a k run at once; the plan is the one of threads=1, bit
+    for bit, and no thread of the search outlives the plan."""
+    import threading
+
+    from pivotgait.planning import scene_search
+
+    case = next(c for c in json.loads((SCENES / "suite.json").read_text()) if c["scene"] == f"{name}.toml")
+    scene = Scene.load(SCENES / case["scene"])
+    one = pivotgait.plan(tuple(case["goal"]), scene=scene, threads=1)
+    both = []
+    real = scene_search.SceneSearch._solve_both
+
+    def counted(self, *args):
+        both.append(args[0].k)
+        return real(self, *args)
+
+    monkeypatch.setattr(scene_search.SceneSearch, "_solve_both", counted)
+    two = pivotgait.plan(tuple(case["goal"]), scene=scene, threads=2)
+    assert both, "the concurrent starts were not used"
+    assert two.sow == one.sow and two.k_lower_bound == one.k_lower_bound
+    assert [(f.side, f.x, f.y, f.yaw) for f in two.footsteps] == [(f.side, f.x, f.y, f.yaw) for f in one.footsteps]
+    assert two.check() == [] and _independent(two, scene) == []
+    assert not [t for t in threading.enumerate() if t.name == "pivotgait-scene-start"]

@@ -307,8 +307,9 @@ def plan(
         forward: forbid backward swings after the first stage; None = True when a
             turn is commanded (the robot turns, then walks forward, as in Fig. 11).
         record: keep the objective history of the accepted solve (for Fig. 12).
-        threads: 2 = a helper thread computes the k search's next starts ahead (the
-            same plan, sooner on 2 CPUs), 1 = none; None = :func:`default_threads`
+        threads: 2 = a helper thread computes the k search's next starts ahead (among
+            obstacles: runs the two starts of a k at once); the same plan, sooner on 2 CPUs;
+            1 = none; None = :func:`default_threads`
             (``$PIVOTGAIT_THREADS``, else 2 on 2 or more CPUs). Batch workers use 1.
         scene: obstacles to plan among: a :class:`~pivotgait.Scene`, the path of a scene file
             (TOML, JSON or a map_server ``.yaml``), or None for an empty floor (an empty scene
@@ -345,7 +346,11 @@ def plan(
     among = obstacles is not None and not obstacles.is_empty
     if among and time_limit_s is None:
         time_limit_s = DEFAULT_TIME_LIMIT_S
-    search = SceneSearch(task, obstacles, time_limit_s=time_limit_s, t0=t0) if among else None  # type: ignore[arg-type]
+    search = (
+        SceneSearch(task, obstacles, time_limit_s=time_limit_s, t0=t0, threads=n_threads)  # type: ignore[arg-type]
+        if among
+        else None
+    )
     if task.reached():
         standing = _standing(task, t0)
         standing.scene = obstacles

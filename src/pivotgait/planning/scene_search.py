@@ -21,12 +21,20 @@ not which side of a wall to pass. So a plan among obstacles takes three steps:
 
 A time limit bounds the whole search: the route search gets it, and the k search checks it
 before every solve; when it passes, an :class:`~pivotgait.errors.InfeasibleError` says so.
+
+With ``threads=2`` (``plan()``'s default on 2 or more CPUs) the two starts of a k run at once:
+the route start on the calling thread, the other on a second thread (the compiled SQP releases
+the GIL), which is cancelled when the route start succeeds. The answer is the one the starts
+give one after the other (the route start's when it succeeds, else the other's): the same plan,
+sooner, since the wall time of a k is that of its longer start rather than their sum.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -190,6 +198,8 @@ class SceneSearch:
         scene: the obstacles (not empty).
         time_limit_s: for the route search and the k search together [s].
         t0: ``time.perf_counter()`` when planning began; None = now.
+        threads: 2 = the two starts of a k run at once (the same plan, sooner on 2 CPUs),
+            1 = one after the other.
 
     Raises:
         InputError: the start stance (soles and body) or the goal's left sole within
@@ -197,7 +207,9 @@ class SceneSearch:
         InfeasibleError: no route for the body, or the time limit passed.
     """
 
-    def __init__(self, task: Task, scene: Scene, *, time_limit_s: float, t0: float | None = None) -> None:
+    def __init__(
+        self, task: Task, scene: Scene, *, time_limit_s: float, t0: float | None = None, threads: int = 1
+    ) -> None:
         if isinstance(time_limit_s, bool) or not (
             isinstance(time_limit_s, (int, float)) and math.isfinite(time_limit_s) and time_limit_s > 0
         ):
@@ -206,6 +218,7 @@ class SceneSearch:
         self.deadline = self.t0 + float(time_limit_s)
         self.time_limit_s = float(time_limit_s)
         self.task, self.scene = task, scene
+        self.threads = int(threads)
         rob = self.robot = task.robot
         start_feet = task.start_footsteps()
         check_stance_clear("start", start_feet, scene, rob, with_body=True)
@@ -263,7 +276,6 @@ class SceneSearch:
         Returns:
             ``(the successful solution or None, every solution tried)``.
         """
-        rob = self.robot
         fn = sqp_solver.solve if solve is None else solve
         # (start, how far its first round may end from the goal and the start go on)
         guesses = [(route_guess(prob, self.route), FAR_M)]
@@ -272,17 +284,58 @@ class SceneSearch:
         if path is None or LINE_WITH_PATH:
             guesses.append((initial_guess(prob, shape="line"), math.inf))
 
+        if self.threads == 2 and solve is None and path is not None and len(guesses) == 2:
+            self._left(f"the solve at k = {prob.k}")
+            return self._solve_both(prob, guesses[0], guesses[1])
         tried: list[Solution] = []
         for z0, far_m in guesses:
             self._left(f"the solve at k = {prob.k}")
-            sol = solve_among(
-                prob, z0, self._pieces, solve=fn, body_width_m=rob.body_width_m,
-                body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m, far_m=far_m,
-            )  # fmt: skip
+            sol = self._solve_start(prob, z0, far_m, fn)
             tried.append(sol)
             if sol.success:
                 return sol, tried
         return None, tried
+
+    def _solve_start(self, prob: Problem, z0: FloatArray, far_m: float, fn: SolveFn) -> Solution:
+        rob = self.robot
+        return solve_among(
+            prob, z0, self._pieces, solve=fn, body_width_m=rob.body_width_m,
+            body_depth_m=rob.body_depth_m, clearance_m=rob.clearance_m, far_m=far_m,
+        )  # fmt: skip
+
+    def _solve_both(
+        self, prob: Problem, first: tuple[FloatArray, float], second: tuple[FloatArray, float]
+    ) -> tuple[Solution | None, list[Solution]]:
+        """The two starts at once, the second on a thread of its own; the outcome of solving
+        them one after the other."""
+        cancel = np.zeros(1, dtype=np.int32)
+        out: list[Solution | BaseException] = []
+
+        solve_second = functools.partial(sqp_solver.solve, cancel=cancel)
+
+        def work() -> None:
+            try:
+                out.append(self._solve_start(prob, *second, solve_second))
+            except BaseException as exc:  # handed to the calling thread
+                out.append(exc)
+
+        helper = threading.Thread(target=work, name="pivotgait-scene-start", daemon=True)
+        helper.start()
+        try:
+            a = self._solve_start(prob, *first, sqp_solver.solve)
+        except BaseException:
+            cancel[0] = 1
+            helper.join()
+            raise
+        if a.success:
+            cancel[0] = 1  # the second is not needed: it ends at its next iteration
+            helper.join()
+            return a, [a]
+        helper.join()
+        b = out[0]
+        if isinstance(b, BaseException):
+            raise b
+        return (b if b.success else None), [a, b]
 
     def run(
         self,
