@@ -33,6 +33,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -82,20 +83,35 @@ def _dims(robot: Any) -> dict[str, float]:
 
 
 # -- pivotgait -----------------------------------------------------------------------------
-def run_pivotgait(case: dict[str, Any], scene: Scene, *, time_limit_s: float) -> tuple[dict[str, Any], Any]:
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    try:
-        plan = pivotgait.plan(case["goal"], scene=scene, time_limit_s=time_limit_s)
-    except (InfeasibleError, InputError) as e:
-        msg = str(e)
+def run_pivotgait(
+    case: dict[str, Any], scene: Scene, *, time_limit_s: float, repeats: int = 1
+) -> tuple[dict[str, Any], Any]:
+    """Plan one case ``repeats`` times (the same plan each time: the planner is deterministic);
+    its wall and CPU times are the medians of the runs."""
+    walls: list[float] = []
+    cpus: list[float] = []
+    error: Exception | None = None
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        try:
+            plan = pivotgait.plan(case["goal"], scene=scene, time_limit_s=time_limit_s)
+        except (InfeasibleError, InputError) as e:
+            walls.append((time.perf_counter() - t0) * 1e3)
+            cpus.append((time.process_time() - c0) * 1e3)
+            error = e
+            continue
+        walls.append(plan.time_ms)
+        cpus.append((time.process_time() - c0) * 1e3)
+        error = None
+    if error is not None:
+        msg = str(error)
         reason = (
             "no route" if msg.startswith("no route") else "timed out" if "time limit" in msg else "no plan"
         )
-        return {"ok": False, "error": type(e).__name__, "reason": reason, "message": msg,
-                "time_ms": (time.perf_counter() - t0) * 1e3,
-                "cpu_ms": (time.process_time() - c0) * 1e3}, None  # fmt: skip
-    cpu_ms = (time.process_time() - c0) * 1e3
+        return {"ok": False, "error": type(error).__name__, "reason": reason, "message": msg,
+                "time_ms": statistics.median(walls), "cpu_ms": statistics.median(cpus)}, None  # fmt: skip
+    cpu_ms = statistics.median(cpus)
     c = plan.clearances()
     rec = {
         "ok": True,
@@ -104,7 +120,7 @@ def run_pivotgait(case: dict[str, Any], scene: Scene, *, time_limit_s: float) ->
         "swings": 2 * plan.sow,
         "k_lower_bound": plan.k_lower_bound,
         "at_bound": plan.k_lower_bound is not None and plan.sow == plan.k_lower_bound,
-        "time_ms": plan.time_ms,
+        "time_ms": statistics.median(walls),
         "cpu_ms": cpu_ms,
         "clearance_m": {k: v.distance_m for k, v in c.items()},
         "energy_A_Ns": plan.energy_A,
@@ -377,7 +393,8 @@ def render(
         "",
         "Swings: pivotgait's are `2 x SoW`; ARA*'s are its number of swings, the final two onto the",
         "goal stance included: the same count. The machine is shared with other work, so wall times",
-        "vary with its load: pivotgait's time limit is wall time (`--time-limit`), and the report gives",
+        "vary with its load: pivotgait's time limit is wall time (`--time-limit`), each of its times is",
+        f"the median of {meta.get('repeats', 1)} runs of the case (the same plan each run), and the report gives",
         "its CPU time beside it; IPOPT, the SQP on the same problem and ARA* (its budget too) are",
         "timed in CPU time (`time.process_time`), which the load changes far less. Compare the",
         "numbers within this report, not with other runs.",
@@ -549,6 +566,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--arastar-time", type=float, default=None, help="ARA*'s budget per case [s] (10; 3 quick)"
     )
+    ap.add_argument(
+        "--repeats", type=int, default=3, help="runs of pivotgait per case; its times are their medians (3)"
+    )
     ap.add_argument("--no-ipopt", action="store_true", help="skip IPOPT")
     ap.add_argument("--no-arastar", action="store_true", help="skip ARA*")
     ap.add_argument("--from-json", metavar="FILE", help="only render the report again from a --json log")
@@ -577,6 +597,7 @@ def main(argv: list[str] | None = None) -> int:
             ["python benchmarks/scenes_report.py", *(argv if argv is not None else sys.argv[1:])]
         ),
         "time_limit_s": args.time_limit,
+        "repeats": args.repeats,
         "arastar_s": ara_s,
         "arastar_eps0": ARA_EPS0,
         "arastar_eps_factor": ARA_EPS_FACTOR,
@@ -601,7 +622,7 @@ def main(argv: list[str] | None = None) -> int:
             "goal": c["goal"],
             "feasible": c["feasible"],
         }
-        row["pivotgait"], plan = run_pivotgait(c, scene, time_limit_s=args.time_limit)
+        row["pivotgait"], plan = run_pivotgait(c, scene, time_limit_s=args.time_limit, repeats=args.repeats)
         if want_ipopt and plan is not None:
             row["ipopt"] = run_ipopt(c, scene, plan, plan_cpu_ms=row["pivotgait"]["cpu_ms"])
         ara_feet = None
