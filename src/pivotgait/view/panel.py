@@ -12,6 +12,7 @@ from typing import Any
 
 from ..model.robot import builtin_names
 from .drawing import PlanView
+from .humanoid import HUMANOID_HINT
 
 __all__ = ["TURNS", "Panel", "plan_summary"]
 
@@ -114,7 +115,7 @@ class Panel:
                 disabled=not humanoid,
                 hint="the walk on TALOS's whole-body IK"
                 if humanoid
-                else "needs the [sim] extra: pip install 'pivotgait[sim,view]'",
+                else f"needs the [sim] extra: {HUMANOID_HINT}",
             )
             self.walk_info = gui.add_markdown("")
             self.humanoid_info = gui.add_markdown("")
