@@ -345,6 +345,8 @@ class Viewer:
         with self.lock:
             if outcome.result is _SKIPPED or pattern is not self.player.pattern:
                 return
+            if not bool(self.panel.humanoid.value):
+                return  # turned off while its IK ran
             if outcome.error is not None:
                 self.panel.humanoid_info.content = f"**humanoid: {outcome.error}**"
                 return
