@@ -79,9 +79,29 @@ def test_unit_steps_are_linspace_bit_for_bit() -> None:
         assert np.array_equal(_unit_steps(count), np.linspace(0.0, 1.0, count)), count
 
 
+def _residual_reference(prob: Problem, z, T):
+    """The fit's residuals and Jacobian the direct way: the chain's footsteps and derivatives."""
+    from pivotgait.planning.guess import GOAL_WEIGHT
+
+    k2 = 2 * prob.k
+    ch = prob.chain(z)
+    wts = np.ones(k2)
+    wts[k2 - 2] = GOAL_WEIGHT
+    r_feet = (ch.feet[2:] - T) * wts[:, None]
+    r_head = GOAL_WEIGHT * prob.robot.l_max_m * (ch.sigma[-1] - prob.goal[2])
+    r = np.concatenate((r_feet.ravel(), [r_head]))
+    J = np.zeros((2 * k2 + 1, 2 * k2))
+    dp = ch.dfoot_dp_all()[2:] * wts[:, None, None]
+    dl = ch.dfoot_dlam_all()[2:] * wts[:, None, None]
+    J[: 2 * k2, :k2] = dp.reshape(2 * k2, k2)
+    J[: 2 * k2, k2:] = dl.reshape(2 * k2, k2)
+    J[-1, :k2] = GOAL_WEIGHT * prob.robot.l_max_m * ch.sign[1:]
+    return r, J
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_route_fit_residual_is_the_reference_bit_for_bit(seed):
-    """The route guess's fit (``_Fit``) gives the residuals and Jacobian of ``_residual``, the
+    """The route guess's fit (``_Fit``) gives the residuals and Jacobian of the direct form, the
     same numbers bit for bit, at random points of random problems."""
     from pivotgait.planning import guess
 
@@ -93,7 +113,7 @@ def test_route_fit_residual_is_the_reference_bit_for_bit(seed):
     m = prob.n_p + prob.n_lam
     for _ in range(3):
         z = rng.uniform(prob.lb, prob.ub)
-        r_ref, J_ref = guess._residual(prob, z, T, True)
+        r_ref, J_ref = _residual_reference(prob, z, T)
         r = fit.residual(z)
         assert r.tobytes() == r_ref.tobytes()
         assert J_ref is not None and fit.jacobian().tobytes() == np.ascontiguousarray(J_ref[:, :m]).tobytes()

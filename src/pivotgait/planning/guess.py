@@ -318,46 +318,27 @@ def _targets(prob: Problem, centres: FloatArray, sig: FloatArray) -> FloatArray:
     return T
 
 
-def _residual(prob: Problem, z: FloatArray, T: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
-    """Weighted residuals of the footsteps and the final heading, and their Jacobian in
-    ``(p, lam)``."""
-    k2 = 2 * prob.k
-    ch = prob.chain(z)
-    wts = np.ones(k2)
-    wts[k2 - 2] = GOAL_WEIGHT
-    r_feet = (ch.feet[2:] - T) * wts[:, None]
-    r_head = GOAL_WEIGHT * prob.robot.l_max_m * (ch.sigma[-1] - prob.goal[2])
-    r = np.concatenate((r_feet.ravel(), [r_head]))
-    if not jac:
-        return r, None
-    J = np.zeros((2 * k2 + 1, 2 * k2))
-    dp = ch.dfoot_dp_all()[2:] * wts[:, None, None]
-    dl = ch.dfoot_dlam_all()[2:] * wts[:, None, None]
-    J[: 2 * k2, :k2] = dp.reshape(2 * k2, k2)
-    J[: 2 * k2, k2:] = dl.reshape(2 * k2, k2)
-    J[-1, :k2] = GOAL_WEIGHT * prob.robot.l_max_m * ch.sign[1:]
-    return r, J
-
-
 class _Fit:
-    """:func:`_residual` for one problem and target, with what does not change between the
-    iterations of the fit made once: the same numbers bit for bit (every product taken as there;
-    the masks and weights, multiplied together first, are exact), in far fewer array operations
-    (a plan among obstacles fits a guess at every k it tries).
+    """Weighted residuals of the chain's footsteps against the targets ``T`` and of its final
+    heading, and their Jacobian in ``(p, lam)``, for one problem: what does not change between
+    the iterations of the fit (signs, weights, the footstep-after-pivot mask) is made once, so
+    that an iteration takes a few array operations (a plan among obstacles fits a guess at every
+    k it tries). The test keeps the direct form (the chain's footsteps and derivatives) and
+    checks this one against it bit for bit.
 
     ``residual(z)`` returns the residuals and keeps the chain's footsteps, so that
     ``jacobian()`` after it needs no second pass of the chain.
     """
 
     __slots__ = ("J", "T", "dirs_buf", "feet", "head", "lam_full", "m", "mw", "n", "neg_s1", "prob", "s1",
-                 "sigma", "sign", "th0", "wts", "wts2", "x0", "y0")  # fmt: skip
+                 "sigma", "sign", "th0", "wts2")  # fmt: skip
 
     def __init__(self, prob: Problem, T: FloatArray) -> None:
         self.prob, self.T = prob, T
         n = self.n = 2 * prob.k
         self.m = prob.n_p + prob.n_lam
         x0, y0, th0, l10 = (float(v) for v in np.asarray(prob.start, dtype=float)[:4])
-        self.x0, self.y0, self.th0 = x0, y0, th0
+        self.th0 = th0
         sign = np.ones(n + 1)
         sign[1::2] = -1.0
         self.sign, self.s1 = sign, sign[1:]
@@ -366,7 +347,7 @@ class _Fit:
         self.lam_full[0] = l10
         wts = np.ones(n)
         wts[n - 2] = GOAL_WEIGHT
-        self.wts, self.wts2 = wts, wts[:, None]
+        self.wts2 = wts[:, None]
         # footstep m = 2 .. n+1 against pivot / length i = 1 .. n: i < m, times the row weight
         mask = (np.arange(1, n + 1)[None, :] < np.arange(2, n + 2)[:, None]).astype(float)
         self.mw = mask * self.wts2
@@ -431,23 +412,17 @@ def route_guess(
     J = fit.jacobian()
     cost = float(r @ r)
     mu = 1e-3
-    diag = np.arange(m)
     for _ in range(iterations):
         g = J.T @ r
         x = z[:m]
         # variables held at a bound that the gradient pushes outward stay there
         free = ~(((x <= lb + 1e-12) & (g > 0)) | ((x >= ub - 1e-12) & (g < 0)))
-        if free.all():
-            H = J.T @ J
-            H[diag] += mu * (1.0 + H[diag])
-            step = np.linalg.solve(H, -g)
-        else:
-            Jf = J[:, free]
-            H = Jf.T @ Jf
-            d = np.arange(H.shape[0])
-            H[d, d] += mu * (1.0 + H[d, d])
-            step = np.zeros(m)
-            step[free] = np.linalg.solve(H, -g[free])
+        Jf = J[:, free]
+        H = Jf.T @ Jf
+        d = np.arange(H.shape[0])
+        H[d, d] += mu * (1.0 + H[d, d])
+        step = np.zeros(m)
+        step[free] = np.linalg.solve(H, -g[free])
         z_new = z.copy()
         z_new[:m] = np.minimum(np.maximum(x + step, lb), ub)
         r_new = fit.residual(z_new)
