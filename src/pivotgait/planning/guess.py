@@ -51,6 +51,7 @@ from .problem import Problem
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "GOAL_WEIGHT",
     "initial_guess",
     "limit_turns",
     "route_guess",
